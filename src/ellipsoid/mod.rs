@@ -7,6 +7,7 @@
 //! Degenerate shapes (singular, even zero) are first-class: a point initial state or a rank-3
 //! input set in a 10-state model are normal inputs, so nothing here inverts `M`.
 
+mod containment;
 mod distance;
 pub mod minkowski;
 #[cfg(test)]

@@ -21,8 +21,8 @@ const QUADRATURE_TOLERANCE: f64 = 1e-12;
 /// The support data of one aircraft's reach set along `l` at `tau = steps * h`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SupportData {
-    /// `<l, Phi(tau) x0 + F(tau) B p> + sqrt(l' Phi(tau) X0 Phi(tau)' l)`: all that does not depend
-    /// on the new control set.
+    /// `<l, Phi(tau) x0 + F(tau) B p> + sqrt(l' Phi(tau) X0 Phi(tau)' l)` plus the disturbance's
+    /// support (a rigorous upper bound): all that does not depend on the new control set.
     pub constant: f64,
     /// `P^{1/2} B' F(tau)' l`: the support moves by `<linear, q>` when the centre moves to `q`.
     pub linear: Vector,
@@ -49,7 +49,8 @@ impl SupportData {
     }
 }
 
-/// Support data of `problem`'s reach set along `l` at `tau = steps * h` (control channel 0).
+/// Support data of `problem`'s reach set along `l` at `tau = steps * h`. The control is channel
+/// 0; disturbance channels do not depend on the new control set and go into `constant`.
 pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
     let n = problem.state_dim();
     if l.len() != n {
@@ -65,7 +66,8 @@ pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) ->
     let constant = l.dot(
         &(&whole.phi * problem.initial.center()
             + &whole.phi_integral * (&control.matrix * control.set.center())),
-    ) + sqrt_quad_form(problem.initial.shape(), &phi_t_l);
+    ) + sqrt_quad_form(problem.initial.shape(), &phi_t_l)
+        + disturbance_support(problem, &whole.phi_integral, l, h, tau)?;
     let c = &root_p * control.matrix.transpose(); // g(s) = C Phi(tau - s)' l
     let linear = &c * (whole.phi_integral.transpose() * l);
     let step_roots = step_gram_roots(&problem.a, &c, l, h, steps)?;
@@ -74,6 +76,25 @@ pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) ->
         quadrature_of_abs_g(problem, control.matrix.clone(), control.set.shape().clone(), l, h, tau)?
             .min(cauchy_schwarz);
     Ok(SupportData { constant, linear, abs_integral, step_roots, h })
+}
+
+/// The support of what the disturbance channels (all but the control) add to the reach set:
+/// `<l, F(tau) G r> + int |R^{1/2} G' Phi' l|` (quadrature value plus its error estimate).
+fn disturbance_support(
+    problem: &ReachProblem,
+    phi_integral: &Mat,
+    l: &Vector,
+    h: f64,
+    tau: f64,
+) -> Result<f64> {
+    let mut total = 0.0;
+    for channel in problem.inputs.iter().skip(1) {
+        let centre = l.dot(&(phi_integral * (&channel.matrix * channel.set.center())));
+        let spread =
+            quadrature_of_abs_g(problem, channel.matrix.clone(), channel.set.shape().clone(), l, h, tau)?;
+        total += centre + spread;
+    }
+    Ok(total)
 }
 
 /// `G_k^{1/2}` for `k = 0..steps`, `G_k = C [int_{sigma_k}^{sigma_k + h} Phi(s)' l l' Phi(s) ds] C'`
@@ -147,6 +168,27 @@ mod tests {
         let bound = data.support_upper_bound(&Vector::zeros(3), &Mat::identity(3, 3));
         assert!(bound >= exact.value - 1e-12);
         assert!(bound - exact.value <= 1e-3 * (exact.value - data.constant));
+    }
+
+    #[test]
+    fn a_disturbance_enters_the_constant() {
+        let mut p = quadrotor_problem();
+        let g = p.inputs[0].matrix.columns(0, 2).into_owned();
+        let v = Ellipsoid::new(Vector::from_vec(vec![0.002, -0.001]), Mat::identity(2, 2) * 1e-4).unwrap();
+        p.inputs.push(crate::reach::InputChannel { matrix: g, set: v });
+        let mut l = Vector::zeros(10);
+        l[2] = 1.0; // z: the thrust column sees it
+        let (h, steps) = (0.025, 160);
+        let data = support_data(&p, &l, h, steps).unwrap();
+        let exact = ExactSupport::new(&p, h, 1e-13).unwrap().support(&l, h * steps as f64).unwrap();
+        let with_abs = data.constant + data.abs_integral;
+        assert!(
+            (with_abs - exact.value).abs() <= 1e-9 * exact.value.abs().max(1.0),
+            "{with_abs} vs {}",
+            exact.value
+        );
+        let without = support_data(&quadrotor_problem(), &l, h, steps).unwrap();
+        assert!(data.constant > without.constant + 1e-3, "the disturbance must widen the support");
     }
 
     #[test]

@@ -1,7 +1,13 @@
-//! Control-set synthesis (paper §3, DESIGN.md §3). This module so far holds the problem data
-//! the conic programs of Part I and Part II are built from; the programs themselves (Clarabel)
-//! and the verifier come with issue 3.
+//! Control-set synthesis (paper §3, DESIGN.md §3): the support data of a reach set as a function
+//! of a new control set ([`data`]), a builder for conic programs in Clarabel's form
+//! ([`conic`]), the blocks the programs are made of ([`blocks`]) and one synthesis stage
+//! ([`stage`]).
 
+pub mod blocks;
+pub mod conic;
 pub mod data;
+pub mod stage;
 
+pub use conic::{ConicProgram, SolveStatus};
 pub use data::{support_data, SupportData};
+pub use stage::{StageOutcome, StageProblem};
