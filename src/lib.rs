@@ -17,6 +17,8 @@ pub mod linalg;
 pub mod reach;
 pub mod report;
 pub mod scenario;
+pub mod solve;
 pub mod synth;
+pub mod verify;
 
 pub use error::{Error, ErrorCode, Result};

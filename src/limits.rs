@@ -24,3 +24,5 @@ pub const MAX_MATRIX_ENTRY: f64 = 1e9;
 pub const MAX_WORK: f64 = 2e10;
 /// Largest scenario text accepted (bytes).
 pub const MAX_INPUT_BYTES: usize = 4 << 20;
+/// Most values of `k` in one Pareto sweep (`synthesis.paretoK`).
+pub const MAX_PARETO_POINTS: usize = 64;

@@ -209,7 +209,8 @@ fn model_report(kind: &'static str, m: &LinearizedModel) -> ModelReport {
     }
 }
 
-fn set_report(e: &Ellipsoid) -> SetReport {
+/// An ellipsoid as centre and shape rows.
+pub fn set_report(e: &Ellipsoid) -> SetReport {
     SetReport { center: e.center().as_slice().to_vec(), shape: rows(e.shape()) }
 }
 

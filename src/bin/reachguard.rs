@@ -2,6 +2,8 @@
 //!
 //! ```text
 //! reachguard reach FILE [--output OUT] [--summary]   reach tubes as JSON
+//! reachguard solve FILE [--output OUT] [--summary] [--method M] [--export-problems OUT]
+//!                                                     synthesis and certificate as JSON
 //! reachguard validate FILE                            checks a scenario, prints {"valid": true}
 //! reachguard schema                                   the scenario JSON Schema
 //! ```
@@ -11,10 +13,13 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use reachguard::report::{reach_report, ReachReport};
-use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario};
+use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
+use reachguard::solve::{solve, Certificate, SolveReport};
 use reachguard::{Error, ErrorCode};
 
-const USAGE: &str = "usage: reachguard reach FILE [--output OUT] [--summary] | validate FILE | schema";
+const USAGE: &str = "usage: reachguard reach FILE [--output OUT] [--summary] \
+| solve FILE [--output OUT] [--summary] [--method scaledInitialSet|matrixNorm|exactSupport] [--export-problems OUT] \
+| validate FILE | schema";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -49,21 +54,89 @@ fn run(args: &[String]) -> Result<(), Error> {
             }
             Ok(())
         }
+        Some("solve") => {
+            let file = args.get(1).ok_or_else(usage)?;
+            let mut scenario = parse_file(file)?;
+            if let Some(method) = flag_value(args, "--method") {
+                scenario.synthesis.method = serde_json::from_value(serde_json::Value::String(method.clone()))
+                    .map_err(|_| {
+                        Error::new(ErrorCode::InvalidField, format!("unknown method {method:?}; {USAGE}"))
+                    })?;
+            }
+            let run = solve(&prepare(&scenario)?)?;
+            if let Some(path) = flag_value(args, "--export-problems") {
+                let stages: Vec<_> =
+                    run.stages.iter().map(|s| s.problem.export(s.stage, &s.aircraft, &s.outcome)).collect();
+                write_out(Some(&path), &to_json(&serde_json::json!({ "stages": stages }))?)?;
+            }
+            let output = flag_value(args, "--output");
+            let text = if args.iter().any(|a| a == "--summary") {
+                solve_summary(&run.report)
+            } else {
+                to_json(&run.report)?
+            };
+            write_out(output.as_deref(), &text)?;
+            if output.is_some() {
+                write_out(None, &solve_summary(&run.report))?;
+            }
+            Ok(())
+        }
         _ => Err(usage()),
     }
+}
+
+fn solve_summary(r: &SolveReport) -> String {
+    let mut out = format!(
+        "{}: {} yields; tau = {:.3} s, l* = {:?}; method {:?}\n",
+        r.scenario.as_deref().unwrap_or("scenario"),
+        r.roles[0],
+        r.encounter.tau,
+        r.encounter.l_star.iter().map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>(),
+        r.method
+    );
+    let margin = |c: &Certificate| c.pairs.iter().map(|p| p.min_margin).fold(f64::INFINITY, f64::min);
+    out += &format!(
+        "initial tubes: certified {} (least margin {:.4} m)\n",
+        r.initial.certified,
+        margin(&r.initial)
+    );
+    for a in &r.attempts {
+        out += &format!(
+            "k = {:.3e}: {} round(s), {} constraint(s); part I {:?} (log det {:.4}, margin {:.4}), \
+             part II {:?} (log det {:.4}){}\n",
+            a.k,
+            a.rounds,
+            a.constraints,
+            a.part_one.status,
+            a.part_one.log_det,
+            a.part_one.margin,
+            a.part_two.status,
+            a.part_two.log_det,
+            a.certified.map_or(String::new(), |c| format!(
+                "; certified {c} (least margin {:.4} m)",
+                a.min_margin.unwrap_or(f64::NAN)
+            ))
+        );
+    }
+    out += &format!("outcome: {:?}, certified {}\n", r.outcome, r.certified);
+    out
 }
 
 fn flag_value(args: &[String], flag: &str) -> Option<String> {
     args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned()
 }
 
-fn load(file: &str) -> Result<PreparedScenario, Error> {
+fn parse_file(file: &str) -> Result<Scenario, Error> {
     let text = std::fs::read_to_string(file)
         .map_err(|e| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: {e}")))?;
-    prepare(&parse_scenario(&text)?)
+    parse_scenario(&text)
 }
 
-fn to_json(report: &ReachReport) -> Result<String, Error> {
+fn load(file: &str) -> Result<PreparedScenario, Error> {
+    prepare(&parse_file(file)?)
+}
+
+fn to_json<T: serde::Serialize>(report: &T) -> Result<String, Error> {
     serde_json::to_string(report)
         .map(|s| s + "\n")
         .map_err(|e| Error::new(ErrorCode::Numerical, format!("cannot serialise the result: {e}")))

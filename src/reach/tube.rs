@@ -232,14 +232,19 @@ impl ReachTube {
         l.dot(&self.centers[k]) + self.propagator.half_width_upper_bound(&self.initial_shape, l, steps)
     }
 
-    /// Upper bound on `rho(l | R(t_k))` from the outer tube: the least of the external supports
-    /// and the rigorous bound. Every term bounds the true support, so the minimum does too.
-    pub fn outer_support(&self, l: &Vector, k: usize) -> f64 {
-        let centre = l.dot(&self.centers[k]);
+    /// Upper bound on `rho(l | R(t_k))` from the external ellipsoids alone (each is an outer set by
+    /// construction): the least of their supports. Cost `O(directions n^2)`.
+    pub fn external_support(&self, l: &Vector, k: usize) -> f64 {
         let external = (0..self.direction_count)
             .map(|d| sqrt_quad_form(&self.external_shape(d, k), l))
             .fold(f64::INFINITY, f64::min);
-        (centre + external).min(self.support_upper_bound(l, k))
+        l.dot(&self.centers[k]) + external
+    }
+
+    /// Upper bound on `rho(l | R(t_k))` from the outer tube: the least of the external supports
+    /// and the rigorous bound. Every term bounds the true support, so the minimum does too.
+    pub fn outer_support(&self, l: &Vector, k: usize) -> f64 {
+        self.external_support(l, k).min(self.support_upper_bound(l, k))
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.

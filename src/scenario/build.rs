@@ -80,6 +80,22 @@ fn check_scalars(s: &Scenario) -> Result<()> {
             Error::new(ErrorCode::OutOfRange, format!("k must be positive, got {k}")).at("synthesis.k")
         );
     }
+    if s.synthesis.pareto_k.len() > limits::MAX_PARETO_POINTS {
+        return Err(Error::new(
+            ErrorCode::LimitExceeded,
+            format!("{} values of k; the limit is {}", s.synthesis.pareto_k.len(), limits::MAX_PARETO_POINTS),
+        )
+        .at("synthesis.paretoK"));
+    }
+    for (i, &k) in s.synthesis.pareto_k.iter().enumerate() {
+        let path = format!("synthesis.paretoK[{i}]");
+        if !k.is_finite() {
+            return Err(Error::new(ErrorCode::NonFinite, "k must be finite").at(&path));
+        }
+        if k <= 0.0 {
+            return Err(Error::new(ErrorCode::OutOfRange, format!("k must be positive, got {k}")).at(&path));
+        }
+    }
     if let Some(tau) = s.synthesis.tau {
         if !tau.is_finite() {
             return Err(Error::new(ErrorCode::NonFinite, "tau must be finite").at("synthesis.tau"));

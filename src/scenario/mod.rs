@@ -88,9 +88,14 @@ pub struct SynthesisOptions {
     /// Closest time `tau` (s); default: from the nominal centre trajectories.
     #[serde(default)]
     pub tau: Option<f64>,
-    /// Separating direction `l*` in position space; default: from the nominal centres.
+    /// Separating direction `l*` in position space, pointing from the yielding aircraft towards
+    /// the other; default: from the nominal centres at `tau`.
     #[serde(default)]
     pub l_star: Option<Vec<f64>>,
+    /// Values of `k` for a Pareto sweep (Part I and Part II at each, no certificate); empty for
+    /// none. At most `MAX_PARETO_POINTS`.
+    #[serde(default, rename = "paretoK")]
+    pub pareto_k: Vec<f64>,
 }
 
 fn default_k() -> f64 {
@@ -105,6 +110,7 @@ impl Default for SynthesisOptions {
             yielding: None,
             tau: None,
             l_star: None,
+            pareto_k: Vec::new(),
         }
     }
 }

@@ -164,8 +164,8 @@ pub fn add_log_det(program: &mut ConicProgram, shape: &ShapeVariable) -> Affine 
 /// - scaled initial set: `r * int |g|`;
 /// - matrix norm: `s * int |g|` with `s I - Q ⪰ 0` (so `s >= |Q|_2` for `Q ⪰ 0`), one PSD cone
 ///   of size `m`;
-/// - exact support: `sum_k t_k` with `t_k >= sqrt(h) |Q G_k^{1/2}|_F`, one second-order cone of
-///   size `m^2 + 1` per step.
+/// - exact support: `sum_k t_k + step_remainder` with `t_k >= sqrt(h) |Q R_k|_F` (`R_k` the
+///   cleaned root of `G_k`), one second-order cone of size `m^2 + 1` per step.
 pub fn add_support_bound(
     program: &mut ConicProgram,
     method: SynthesisMethod,
@@ -208,8 +208,10 @@ pub fn add_support_bound(
                 }
                 program.add_block("exact support: t_k >= sqrt(h) |Q G_k^(1/2)|_F", Cone::SecondOrder, rows);
             }
-            (0..data.step_roots.len())
-                .fold(Affine::default(), |sum, k| sum.plus(&Affine::term(t_first + k, 1.0)))
+            // The remainder of the cleaned roots is sound because the containment keeps |Q|_2 <= 1.
+            (0..data.step_roots.len()).fold(Affine::constant(data.step_remainder), |sum, k| {
+                sum.plus(&Affine::term(t_first + k, 1.0))
+            })
         }
     }
 }

@@ -17,8 +17,7 @@ use crate::error::{Error, ErrorCode, Result};
 /// Iteration limit of every conic solve (a resource limit: the programs here converge in
 /// 10–40 iterations).
 pub const MAX_SOLVER_ITERATIONS: u32 = 200;
-/// Clarabel's gap and feasibility tolerances (tighter than its defaults of `1e-8`, so results
-/// agree with an independent formulation to `1e-5` and better).
+/// Clarabel's gap and feasibility tolerances (its defaults).
 const TOLERANCE: f64 = 1e-8;
 
 /// An affine expression `constant + sum_i coefficient_i * x[variable_i]`.
@@ -205,8 +204,20 @@ impl ConicProgram {
         self.blocks.iter().map(|b| (b.name, b.cone, b.rows.len())).collect()
     }
 
-    /// Solves with Clarabel.
+    /// Solves with Clarabel. Clarabel's equilibration (row and column scaling) helps some of
+    /// the synthesis programs and stalls others (seen on both scenarios, with Clarabel's Python
+    /// build on real LAPACK as well), so a solve that ends neither solved nor infeasible is run
+    /// once more without it, and the better of the two answers is returned.
     pub fn solve(&self) -> Result<ConicSolution> {
+        let first = self.solve_with(true)?;
+        if first.status == SolveStatus::Solved || first.status.is_infeasible() {
+            return Ok(first);
+        }
+        let second = self.solve_with(false)?;
+        Ok(if rank(second.status) < rank(first.status) { second } else { first })
+    }
+
+    fn solve_with(&self, equilibrate: bool) -> Result<ConicSolution> {
         let n = self.variable_count;
         let mut q = vec![0.0; n];
         for &(v, c) in &self.objective {
@@ -216,11 +227,12 @@ impl ConicProgram {
         let cones: Vec<SupportedConeT<f64>> = self.blocks.iter().map(clarabel_cone).collect();
         let p = CscMatrix::zeros((n, n));
         let settings = DefaultSettings {
-            verbose: std::env::var_os("RG_VERBOSE").is_some(),
+            verbose: false,
             max_iter: MAX_SOLVER_ITERATIONS,
             tol_gap_abs: TOLERANCE,
             tol_gap_rel: TOLERANCE,
             tol_feas: TOLERANCE,
+            equilibrate_enable: equilibrate,
             // The PSD blocks are small (at most 2m + 1); splitting them buys nothing and its
             // completion step cost accuracy in tests.
             chordal_decomposition_enable: false,
@@ -260,6 +272,17 @@ impl ConicProgram {
             colptr.push(rowval.len());
         }
         (CscMatrix::new(b.len(), self.variable_count, colptr, rowval, nzval), b)
+    }
+}
+
+/// Preference between two answers: lower is better.
+fn rank(status: SolveStatus) -> u8 {
+    match status {
+        SolveStatus::Solved => 0,
+        SolveStatus::Infeasible => 1,
+        SolveStatus::AlmostSolved => 2,
+        SolveStatus::AlmostInfeasible => 3,
+        _ => 4,
     }
 }
 

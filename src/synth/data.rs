@@ -12,11 +12,15 @@
 use crate::dynamics::discretize::discretize;
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{psd_sqrt, sqrt_quad_form, Mat, Vector};
+use crate::linalg::{psd_sqrt, sqrt_quad_form, sym_eigen, Mat, Vector};
 use crate::reach::{ExactSupport, ReachProblem};
 
 /// Relative tolerance of the quadrature of `int |g|`.
 const QUADRATURE_TOLERANCE: f64 = 1e-12;
+/// Eigenvalues of a step Gramian below this fraction of its largest are dropped from its root.
+pub const ROOT_EIGEN_REL: f64 = 1e-12;
+/// Entries of a step root below this fraction of its largest are dropped.
+pub const ROOT_ENTRY_REL: f64 = 1e-9;
 
 /// The support data of one aircraft's reach set along `l` at `tau = steps * h`.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,17 +33,24 @@ pub struct SupportData {
     /// A rigorous upper bound on `int_0^tau |g(s)| ds` (quadrature value plus its error
     /// estimate, or the per-step Cauchy–Schwarz bound if smaller).
     pub abs_integral: f64,
-    /// `G_k^{1/2}` for each step `k` of length `h` (`m x m`, symmetric).
+    /// `G_k^{1/2}` for each step `k` of length `h` (`m x m`, symmetric), cleaned of rounding
+    /// noise: eigenvalues below [`ROOT_EIGEN_REL`] of the largest and entries below
+    /// [`ROOT_ENTRY_REL`] of the largest are dropped (noise of `1e-30` beside `1` ruins the
+    /// solver's equilibration). What is dropped is kept, soundly, in `step_remainder`.
     pub step_roots: Vec<Mat>,
+    /// `sum_k sqrt(h) (sqrt(dropped eigenvalues of G_k) + |dropped entries|_F)`: for every `Q`
+    /// with `|Q|_2 <= 1` (every `Q` of a set inside the original one),
+    /// `sqrt(h) |Q G_k^{1/2}|_F <= sqrt(h) |Q R_k|_F + (step k's share of this)`.
+    pub step_remainder: f64,
     /// The step `h`.
     pub h: f64,
 }
 
 impl SupportData {
-    /// `sum_k sqrt(h) |Q G_k^{1/2}|_F`: the exact-support method's (sound) bound of
-    /// `int |Q g|` for a given `Q` (normalised coordinates).
+    /// `sum_k sqrt(h) |Q R_k|_F + step_remainder`: the exact-support method's (sound) bound of
+    /// `int |Q g|` for a given `Q` with `|Q|_2 <= 1` (normalised coordinates).
     pub fn step_bound(&self, q_root: &Mat) -> f64 {
-        self.step_roots.iter().map(|r| (q_root * r).norm() * self.h.sqrt()).sum()
+        self.step_roots.iter().map(|r| (q_root * r).norm() * self.h.sqrt()).sum::<f64>() + self.step_remainder
     }
 
     /// An upper bound on `rho(l | R(tau))` for the new control set `E(q, Q^2)` (normalised
@@ -70,12 +81,13 @@ pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) ->
         + disturbance_support(problem, &whole.phi_integral, l, h, tau)?;
     let c = &root_p * control.matrix.transpose(); // g(s) = C Phi(tau - s)' l
     let linear = &c * (whole.phi_integral.transpose() * l);
-    let step_roots = step_gram_roots(&problem.a, &c, l, h, steps)?;
-    let cauchy_schwarz: f64 = step_roots.iter().map(|r| r.norm() * h.sqrt()).sum();
+    let (step_roots, remainders) = step_gram_roots(&problem.a, &c, l, h, steps)?;
+    let step_remainder = h.sqrt() * remainders;
+    let cauchy_schwarz: f64 = step_roots.iter().map(|r| r.norm() * h.sqrt()).sum::<f64>() + step_remainder;
     let abs_integral =
         quadrature_of_abs_g(problem, control.matrix.clone(), control.set.shape().clone(), l, h, tau)?
             .min(cauchy_schwarz);
-    Ok(SupportData { constant, linear, abs_integral, step_roots, h })
+    Ok(SupportData { constant, linear, abs_integral, step_roots, step_remainder, h })
 }
 
 /// The support of what the disturbance channels (all but the control) add to the reach set:
@@ -97,21 +109,53 @@ fn disturbance_support(
     Ok(total)
 }
 
-/// `G_k^{1/2}` for `k = 0..steps`, `G_k = C [int_{sigma_k}^{sigma_k + h} Phi(s)' l l' Phi(s) ds] C'`
-/// with `sigma_k = tau - (k + 1) h`: the Gramian of `A'` with weight `l l'` over one step,
-/// carried to each step by `Phi(h)`.
-fn step_gram_roots(a: &Mat, c: &Mat, l: &Vector, h: f64, steps: usize) -> Result<Vec<Mat>> {
+/// The cleaned roots `R_k` of `G_k` for `k = 0..steps` and the sum of what cleaning dropped,
+/// `G_k = C [int_{sigma_k}^{sigma_k + h} Phi(s)' l l' Phi(s) ds] C'` with `sigma_k = tau - (k + 1) h`:
+/// the Gramian of `A'` with weight `l l'` over one step, carried to each step by `Phi(h)`.
+fn step_gram_roots(a: &Mat, c: &Mat, l: &Vector, h: f64, steps: usize) -> Result<(Vec<Mat>, f64)> {
     let one_step = discretize(&a.transpose(), &[l * l.transpose()], h)?;
     let phi = discretize(a, &[], h)?.phi;
     let mut v = one_step.gramians.into_iter().next().unwrap_or_else(|| Mat::zeros(a.nrows(), a.nrows()));
     // v_j = Phi(j h)' V Phi(j h) belongs to the step whose far end is j steps before tau.
     let mut by_age = Vec::with_capacity(steps);
+    let mut dropped = 0.0;
     for _ in 0..steps {
-        by_age.push(psd_sqrt(&(c * &v * c.transpose()))?);
+        let (root, remainder) = clean_root(&(c * &v * c.transpose()))?;
+        by_age.push(root);
+        dropped += remainder;
         v = phi.transpose() * &v * &phi;
     }
     by_age.reverse();
-    Ok(by_age)
+    Ok((by_age, dropped))
+}
+
+/// `G^{1/2}` without its rounding noise, and a bound on the Frobenius norm of what was dropped:
+/// `|G^{1/2} - R|_F <= sqrt(sum of dropped eigenvalues) + |dropped entries|_F`.
+fn clean_root(g: &Mat) -> Result<(Mat, f64)> {
+    let eig = sym_eigen(g)?;
+    let largest = eig.eigenvalues.iter().fold(0.0_f64, |a, &x| a.max(x));
+    let mut kept = Mat::zeros(g.nrows(), g.ncols());
+    let mut dropped_eigen = 0.0;
+    for (i, &lambda) in eig.eigenvalues.iter().enumerate() {
+        if lambda > ROOT_EIGEN_REL * largest {
+            let u = eig.eigenvectors.column(i);
+            kept += lambda.sqrt() * u * u.transpose();
+        } else {
+            dropped_eigen += lambda.max(0.0);
+        }
+    }
+    let biggest = kept.iter().fold(0.0_f64, |a, &x| a.max(x.abs()));
+    let mut dropped_entries = 0.0;
+    for x in kept.iter_mut() {
+        if x.abs() < ROOT_ENTRY_REL * biggest {
+            dropped_entries += *x * *x;
+            *x = 0.0;
+        }
+    }
+    // Drop asymmetric rounding too: the root is symmetric.
+    let root = (&kept + kept.transpose()) * 0.5;
+    let asymmetry = (&kept - &root).norm();
+    Ok((root, dropped_eigen.sqrt() + dropped_entries.sqrt() + asymmetry))
 }
 
 /// `int_0^tau |P^{1/2} B' Phi(s)' l| ds` by the exact-support quadrature (value plus error).

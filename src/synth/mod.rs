@@ -6,8 +6,10 @@
 pub mod blocks;
 pub mod conic;
 pub mod data;
+pub mod encounter;
 pub mod stage;
+pub mod two_stage;
 
 pub use conic::{ConicProgram, SolveStatus};
 pub use data::{support_data, SupportData};
-pub use stage::{StageOutcome, StageProblem};
+pub use stage::{StageExport, StageOutcome, StageProblem};

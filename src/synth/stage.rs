@@ -1,18 +1,22 @@
-//! One synthesis stage as a conic program. Part I (the yielding aircraft, paper Problem "Part I")
-//! and Part II (the other aircraft) share one form in the stage aircraft's normalised control
-//! coordinates:
+//! One synthesis stage as a conic program. Part I (the yielding aircraft, the paper's Problem
+//! "Part I") and Part II (the other aircraft) share one form in the stage aircraft's normalised
+//! control coordinates (the original set is the unit ball, the new one `E(q, Q^2)`):
 //!
-//! `maximise  margin_weight * margin(q, Q) + k * log det Q`
-//! `subject to  E(q, Q^2) ⊆ B,  margin(q, Q) >= 0`,
+//! `maximise  margin_weight * s + k * log det Q`
+//! `subject to  E(q, Q^2) ⊆ B,  margin_i(q, Q) >= s >= 0  for every margin row i`,
 //!
-//! with `margin(q, Q) = offset - <linear, q> - bound(Q)` and `bound(Q) >= int |Q g|` by the
-//! chosen method ([`super::blocks::add_support_bound`]). Part I has `margin_weight = 1` (the
-//! distance of the other aircraft's nominal position from this reach set); Part II has
-//! `margin_weight = 0`, `k = 1` (largest set keeping the separation).
+//! with `margin_i(q, Q) = offset_i - <linear_i, q> - bound_i(Q)` and `bound_i(Q) >= int |Q g_i|`
+//! by the chosen method ([`super::blocks::add_support_bound`]). With one row this is the paper's
+//! problem: Part I has `margin_weight = 1` (how far the other aircraft's nominal position is
+//! from this reach set at `tau`); Part II has `margin_weight = 0` and no `s` (the largest set
+//! keeping the separation). More rows (other sample times and directions) make the synthesis
+//! tube-wide ([`super::two_stage`]).
 //!
-//! Cone layout, in order: `q, Q, lambda, [s | t_k], Z, t_i` are the variables; blocks are
-//! `lambda >= 0`, the containment LMI (PSD `2m+1`), the method's cones (PSD `m`, or `steps`
-//! SOCs of size `m^2+1`), `margin >= 0`, the log-det PSD block (`2m`) and `m` exponential cones.
+//! Variables in order: `q` (m), `Q` (m(m+1)/2, or `r`), `lambda`, per row the method's own
+//! (`s_norm` or one `t_k` per step), `s` (Part I), `Z`, `t_i`. Blocks in order: `lambda >= 0`,
+//! the containment LMI (PSD `2m+1`), per row the method's cones (PSD `m`, or one SOC of size
+//! `m^2+1` per step), the margin rows (nonnegative), the log-det PSD block (`2m`) and `m`
+//! exponential cones.
 
 use serde::Serialize;
 
@@ -23,6 +27,18 @@ use crate::error::Result;
 use crate::linalg::{sym_eigen, Mat, Vector};
 use crate::scenario::SynthesisMethod;
 
+/// One margin row: `offset - <support.linear, q> - bound(Q) >= s`.
+#[derive(Debug, Clone)]
+pub struct MarginRow {
+    /// Everything that does not depend on the new set (m).
+    pub offset: f64,
+    /// The stage aircraft's support data along the row's direction and time (only `linear`,
+    /// `abs_integral`, `step_roots` and `h` enter; `constant` is already in `offset`).
+    pub support: SupportData,
+    /// The sample index the row belongs to (for reports).
+    pub sample: usize,
+}
+
 /// The data of one stage.
 #[derive(Debug, Clone)]
 pub struct StageProblem {
@@ -30,13 +46,10 @@ pub struct StageProblem {
     pub method: SynthesisMethod,
     /// Weight of `log det Q`.
     pub k: f64,
-    /// Weight of the margin in the objective (1 in Part I, 0 in Part II).
+    /// Weight of the least margin in the objective (1 in Part I, 0 in Part II).
     pub margin_weight: f64,
-    /// `margin(q, Q) = offset - <support.linear, q> - bound(Q)`.
-    pub offset: f64,
-    /// The support data of the stage aircraft along its direction (only `linear`,
-    /// `abs_integral`, `step_roots` and `h` enter; `constant` is already in `offset`).
-    pub support: SupportData,
+    /// The margin rows (at least one).
+    pub rows: Vec<MarginRow>,
 }
 
 /// What a stage returned.
@@ -55,15 +68,17 @@ pub struct StageOutcome {
     pub shape_root: Vec<f64>,
     /// `log det Q`, from the eigenvalues of the returned `Q`.
     pub log_det: f64,
-    /// `margin(q, Q)` at the returned point, with `bound(Q)` evaluated from `Q` by the method's
-    /// own formula.
+    /// The least `margin_i(q, Q)` at the returned point, each `bound_i(Q)` evaluated from `Q` by
+    /// the method's own formula.
     pub margin: f64,
+    /// Number of margin rows.
+    pub rows: usize,
 }
 
 impl StageProblem {
     /// Dimension `m` of the control.
     pub fn dim(&self) -> usize {
-        self.support.linear.len()
+        self.rows.first().map_or(0, |r| r.support.linear.len())
     }
 
     /// The conic program and the variables holding `q` and `Q`.
@@ -73,30 +88,48 @@ impl StageProblem {
         let q_first = program.add_variables(m);
         let shape = ShapeVariable::add(&mut program, self.method, m);
         add_containment(&mut program, q_first, &shape);
-        let bound = add_support_bound(&mut program, self.method, &shape, &self.support);
-        let linear = (0..m)
-            .fold(Affine::default(), |e, i| e.plus(&Affine::term(q_first + i, -self.support.linear[i])));
-        let margin = Affine::constant(self.offset).plus(&linear).plus(&bound.scaled(-1.0));
-        program.add_block("margin >= 0", Cone::Nonnegative, vec![margin.clone()]);
+        let margins: Vec<Affine> = self
+            .rows
+            .iter()
+            .map(|row| {
+                let bound = add_support_bound(&mut program, self.method, &shape, &row.support);
+                let linear = (0..m).fold(Affine::default(), |e, i| {
+                    e.plus(&Affine::term(q_first + i, -row.support.linear[i]))
+                });
+                Affine::constant(row.offset).plus(&linear).plus(&bound.scaled(-1.0))
+            })
+            .collect();
+        let mut objective = Affine::default();
+        if self.margin_weight != 0.0 {
+            let s = program.add_variables(1);
+            program.add_block("s >= 0", Cone::Nonnegative, vec![Affine::term(s, 1.0)]);
+            let rows = margins.into_iter().map(|e| e.plus(&Affine::term(s, -1.0))).collect();
+            program.add_block("margin_i - s >= 0", Cone::Nonnegative, rows);
+            objective = Affine::term(s, self.margin_weight);
+        } else {
+            program.add_block("margin_i >= 0", Cone::Nonnegative, margins);
+        }
         let log_det = add_log_det(&mut program, &shape);
-        let objective = margin.scaled(self.margin_weight).plus(&log_det.scaled(self.k));
-        program.minimise(&objective.scaled(-1.0));
+        program.minimise(&objective.plus(&log_det.scaled(self.k)).scaled(-1.0));
         (program, q_first, shape)
     }
 
-    /// The method's bound of `int |Q g|` for a given `Q` (column-major), by formula.
-    pub fn bound_at(&self, shape_root: &Mat) -> f64 {
+    /// The method's bound of `int |Q g|` of `row` for a given `Q`, by formula.
+    pub fn bound_at(&self, row: &MarginRow, shape_root: &Mat) -> f64 {
         match self.method {
             SynthesisMethod::ScaledInitialSet | SynthesisMethod::MatrixNorm => {
-                spectral_norm(shape_root) * self.support.abs_integral
+                spectral_norm(shape_root) * row.support.abs_integral
             }
-            SynthesisMethod::ExactSupport => self.support.step_bound(shape_root),
+            SynthesisMethod::ExactSupport => row.support.step_bound(shape_root),
         }
     }
 
-    /// `margin(q, Q)` by formula.
+    /// The least `margin_i(q, Q)`, by formula.
     pub fn margin_at(&self, q: &Vector, shape_root: &Mat) -> f64 {
-        self.offset - self.support.linear.dot(q) - self.bound_at(shape_root)
+        self.rows
+            .iter()
+            .map(|row| row.offset - row.support.linear.dot(q) - self.bound_at(row, shape_root))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Solves the stage.
@@ -112,18 +145,27 @@ impl StageProblem {
         Ok(self.outcome(solution.status, solution.iterations, q, shape_root))
     }
 
-    /// When nothing the stage controls moves the margin (`l*` orthogonal to every input's
+    /// When nothing the stage controls moves any margin (`l*` orthogonal to every input's
     /// influence, or a control set that is a point), the answer is known: keep the whole set if
-    /// the margin is met, otherwise the stage is infeasible.
+    /// the margins are met, otherwise the stage is infeasible.
+    ///
+    /// And since `|q| <= 1` in the unit ball and every bound is `>= 0`, a row with
+    /// `offset + |linear| < 0` cannot be met by any set: the stage is infeasible.
     fn decided_without_solver(&self) -> Option<StageOutcome> {
-        let inert = self.support.linear.iter().all(|&c| c == 0.0)
-            && self.support.abs_integral == 0.0
-            && self.support.step_roots.iter().all(|r| r.iter().all(|&c| c == 0.0));
+        let m = self.dim();
+        if self.rows.iter().any(|row| row.offset + row.support.linear.norm() < 0.0) {
+            return Some(self.outcome(SolveStatus::Infeasible, 0, Vector::zeros(m), Mat::zeros(m, m)));
+        }
+        let inert = self.rows.iter().all(|row| {
+            row.support.linear.iter().all(|&c| c == 0.0)
+                && row.support.abs_integral == 0.0
+                && row.support.step_roots.iter().all(|r| r.iter().all(|&c| c == 0.0))
+        });
         if !inert {
             return None;
         }
-        let m = self.dim();
-        let status = if self.offset >= 0.0 { SolveStatus::Solved } else { SolveStatus::Infeasible };
+        let met = self.rows.iter().all(|row| row.offset >= 0.0);
+        let status = if met { SolveStatus::Solved } else { SolveStatus::Infeasible };
         Some(self.outcome(status, 0, Vector::zeros(m), Mat::identity(m, m)))
     }
 
@@ -141,6 +183,109 @@ impl StageProblem {
             shape_root: shape_root.as_slice().to_vec(),
             log_det,
             margin,
+            rows: self.rows.len(),
+        }
+    }
+}
+
+/// A stage's data and solution in the exchange format of the independent cross-check
+/// (`python/tests/test_synthesis_crosscheck.py`); matrices as rows, step roots column-major.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct StageExport {
+    /// `"partI"` or `"partII"`.
+    pub stage: &'static str,
+    /// Aircraft name.
+    pub aircraft: String,
+    /// Method.
+    pub method: SynthesisMethod,
+    /// Control dimension.
+    pub m: usize,
+    /// Weight of `log det Q`.
+    pub k: f64,
+    /// Weight of the least margin (`0`: no `s`, every margin `>= 0`).
+    pub margin_weight: f64,
+    /// The margin rows.
+    pub margins: Vec<MarginExport>,
+    /// The engine's solution.
+    pub solution: ExportedSolution,
+}
+
+/// One margin row: `margin = offset - <linear, q> - bound(Q)`.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct MarginExport {
+    /// Sample index.
+    pub sample: usize,
+    /// Offset.
+    pub offset: f64,
+    /// Linear term.
+    pub linear: Vec<f64>,
+    /// Rigorous `int |g|`.
+    pub abs_integral: f64,
+    /// Step.
+    pub h: f64,
+    /// `R_k` (cleaned `G_k^{1/2}`), each column-major `m x m`.
+    pub step_roots: Vec<Vec<f64>>,
+    /// Added to the exact-support bound (what the cleaning dropped).
+    pub step_remainder: f64,
+}
+
+/// The engine's solution of an exported stage.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct ExportedSolution {
+    /// Status.
+    pub status: SolveStatus,
+    /// Objective.
+    pub objective: f64,
+    /// `q`.
+    pub q: Vec<f64>,
+    /// `Q`, rows.
+    #[serde(rename = "Q")]
+    pub shape_root: Vec<Vec<f64>>,
+    /// `log det Q`.
+    pub log_det: f64,
+    /// The least margin.
+    pub margin: f64,
+    /// Iterations.
+    pub iterations: u32,
+}
+
+impl StageProblem {
+    /// The stage in the exchange format.
+    pub fn export(&self, stage: &'static str, aircraft: &str, outcome: &StageOutcome) -> StageExport {
+        let m = self.dim();
+        let root = Mat::from_column_slice(m, m, &outcome.shape_root);
+        StageExport {
+            stage,
+            aircraft: aircraft.to_string(),
+            method: self.method,
+            m,
+            k: self.k,
+            margin_weight: self.margin_weight,
+            margins: self
+                .rows
+                .iter()
+                .map(|row| MarginExport {
+                    sample: row.sample,
+                    offset: row.offset,
+                    linear: row.support.linear.as_slice().to_vec(),
+                    abs_integral: row.support.abs_integral,
+                    h: row.support.h,
+                    step_roots: row.support.step_roots.iter().map(|r| r.as_slice().to_vec()).collect(),
+                    step_remainder: row.support.step_remainder,
+                })
+                .collect(),
+            solution: ExportedSolution {
+                status: outcome.status,
+                objective: outcome.objective,
+                q: outcome.q.clone(),
+                shape_root: root.row_iter().map(|r| r.iter().copied().collect()).collect(),
+                log_det: outcome.log_det,
+                margin: outcome.margin,
+                iterations: outcome.iterations,
+            },
         }
     }
 }
@@ -174,6 +319,7 @@ mod tests {
             linear: Vector::from_fn(m, |i, _| 0.2 * (i as f64 + 1.0)),
             abs_integral: 0.0,
             step_roots,
+            step_remainder: 0.0,
             h,
         };
         // Scale so that int |g| = 1.
@@ -186,7 +332,12 @@ mod tests {
     }
 
     fn stage(method: SynthesisMethod, offset: f64) -> StageProblem {
-        StageProblem { method, k: 1.0, margin_weight: 1.0, offset, support: support(3, 40) }
+        StageProblem {
+            method,
+            k: 1.0,
+            margin_weight: 1.0,
+            rows: vec![MarginRow { offset, support: support(3, 40), sample: 0 }],
+        }
     }
 
     #[test]
@@ -231,15 +382,16 @@ mod tests {
     #[test]
     fn an_inert_stage_is_decided_without_the_solver() {
         let mut s = stage(SynthesisMethod::ExactSupport, 0.5);
-        s.support.linear.fill(0.0);
-        s.support.abs_integral = 0.0;
-        for r in &mut s.support.step_roots {
+        let row = &mut s.rows[0];
+        row.support.linear.fill(0.0);
+        row.support.abs_integral = 0.0;
+        for r in &mut row.support.step_roots {
             r.fill(0.0);
         }
         let kept = s.solve().unwrap();
         assert_eq!((kept.status, kept.iterations), (SolveStatus::Solved, 0));
         assert!(kept.log_det.abs() < 1e-12);
-        s.offset = -0.5;
+        s.rows[0].offset = -0.5;
         assert_eq!(s.solve().unwrap().status, SolveStatus::Infeasible);
     }
 

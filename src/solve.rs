@@ -1,0 +1,504 @@
+//! The whole pipeline of `reachguard solve`: initial tubes and their (failing) certificate, the
+//! encounter, Part I and Part II under the `k` schedule, the final tubes, and the independent
+//! certificate of the final tubes. Every outcome is data ([`SolveReport`]); only malformed input
+//! or a numerical failure of the engine itself is an error.
+//!
+//! Rounds (tube-wide synthesis by cutting planes): the stages first keep the aircraft apart at
+//! `(tau, l*)` only, as in the paper. The final tubes then go to the verifier; where it finds a
+//! sample or an interval too close, the worst sample of each such run becomes one more
+//! constraint `(t_j, l_j)` (the verifier's direction there), with an allowance for the growth
+//! until the next sample; and the stages run again, at most [`MAX_ROUNDS`] rounds and
+//! [`MAX_CONSTRAINTS`] constraints.
+//!
+//! The `k` schedule (paper §3: "if it is not feasible, the scalarization factor is too large"):
+//! start at the scenario's `k`; after an attempt whose Part II is not solved, or whose rounds
+//! end without a certificate, multiply `k` by [`K_DECREASE`] and try again (keeping the
+//! constraints found), at most [`MAX_K_ATTEMPTS`] attempts in all. A Part I that is infeasible
+//! ends the schedule (its feasible set does not depend on `k`).
+
+use serde::Serialize;
+
+use crate::error::{Error, ErrorCode, Result};
+use crate::linalg::Vector;
+use crate::reach::{compute_tube, ReachTube};
+use crate::report::{set_report, SetReport};
+use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
+use crate::synth::encounter::{find_encounter, Encounter};
+use crate::synth::stage::MarginRow;
+use crate::synth::two_stage::{
+    part_one, part_one_row, part_two, part_two_row, part_two_support, with_new_control_set, Constraint,
+};
+use crate::synth::{SolveStatus, StageOutcome, StageProblem, SupportData};
+use crate::verify::{certify_pair, Hint, PairCertificate, WorldTube};
+
+/// Factor applied to `k` after a failed attempt.
+pub const K_DECREASE: f64 = 0.25;
+/// Most attempts of the `k` schedule.
+pub const MAX_K_ATTEMPTS: usize = 10;
+/// Most synthesis-and-verification rounds per attempt.
+pub const MAX_ROUNDS: usize = 12;
+/// Most constraints `(t_j, l_j)` the rounds may add up to.
+pub const MAX_CONSTRAINTS: usize = 48;
+
+/// The certificate of a set of tubes: every pair.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Certificate {
+    /// Every pair is certified.
+    pub certified: bool,
+    /// Per pair.
+    pub pairs: Vec<PairCertificate>,
+}
+
+/// One attempt of the `k` schedule.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Attempt {
+    /// The `k` of Part I.
+    pub k: f64,
+    /// Synthesis-and-verification rounds run.
+    pub rounds: usize,
+    /// Constraints in use after the attempt.
+    pub constraints: usize,
+    /// Part I (yielding aircraft).
+    pub part_one: StageOutcome,
+    /// Part II (other aircraft); `not_run` if Part I failed.
+    pub part_two: StageOutcome,
+    /// Whether the final tubes of this attempt were certified (absent if Part II failed).
+    pub certified: Option<bool>,
+    /// The least certificate margin of this attempt (m), if verified.
+    pub min_margin: Option<f64>,
+}
+
+/// A point of the Pareto sweep.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct ParetoPoint {
+    /// `k`.
+    pub k: f64,
+    /// Part I.
+    pub part_one: StageOutcome,
+    /// Part II.
+    pub part_two: StageOutcome,
+}
+
+/// A synthesised control set beside the original.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct ControlSetResult {
+    /// Aircraft name.
+    pub name: String,
+    /// Its original control set (absolute units).
+    pub original: SetReport,
+    /// The synthesised one (absolute units).
+    pub synthesised: SetReport,
+    /// `log det Q` in normalised coordinates: `log(volume(new) / volume(original))`, `<= 0`.
+    pub log_volume_ratio: f64,
+}
+
+/// Overall outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveOutcome {
+    /// Control sets found and the final tubes certified.
+    Certified,
+    /// Control sets found but no attempt's final tubes could be certified.
+    NotCertified,
+    /// Part I failed (infeasible or a solver problem) in every attempt.
+    PartOneFailed,
+    /// Part II failed in every attempt.
+    PartTwoFailed,
+}
+
+/// The result of `solve`.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct SolveReport {
+    /// Engine name and version.
+    pub engine: String,
+    /// Scenario name.
+    pub scenario: Option<String>,
+    /// Method of both stages.
+    pub method: SynthesisMethod,
+    /// Required separation (m).
+    pub separation: f64,
+    /// Names of the aircraft `[yielding, other]`.
+    pub roles: [String; 2],
+    /// `tau`, `l*` and who yields.
+    pub encounter: Encounter,
+    /// The constraints `(t_j, l_j)` the stages kept, `(tau, l*)` first.
+    pub constraints: Vec<Constraint>,
+    /// Certificate of the initial tubes (expected to fail on a conflict).
+    pub initial: Certificate,
+    /// The attempts of the `k` schedule, in order.
+    pub attempts: Vec<Attempt>,
+    /// Overall outcome.
+    pub outcome: SolveOutcome,
+    /// `true` only when the final tubes are certified.
+    pub certified: bool,
+    /// `k` of the attempt the result comes from (the last one run).
+    pub k: f64,
+    /// The control sets of that attempt (empty if Part II never solved).
+    pub control_sets: Vec<ControlSetResult>,
+    /// Certificate of that attempt's final tubes.
+    pub final_certificate: Option<Certificate>,
+    /// The Pareto sweep over `synthesis.paretoK`.
+    pub pareto: Vec<ParetoPoint>,
+}
+
+/// The stage programs of the attempt the result comes from (for export and cross-checks).
+#[derive(Debug, Clone)]
+pub struct StageRecord {
+    /// `"partI"` or `"partII"`.
+    pub stage: &'static str,
+    /// Aircraft name.
+    pub aircraft: String,
+    /// The program's data.
+    pub problem: StageProblem,
+    /// Its outcome.
+    pub outcome: StageOutcome,
+}
+
+/// A report and the stage programs behind it.
+#[derive(Debug, Clone)]
+pub struct SolveRun {
+    /// The report.
+    pub report: SolveReport,
+    /// The stages of the reported attempt.
+    pub stages: Vec<StageRecord>,
+}
+
+/// Tubes of every aircraft.
+pub fn compute_tubes(prepared: &PreparedScenario, aircraft: &[PreparedAircraft]) -> Result<Vec<ReachTube>> {
+    aircraft.iter().map(|a| compute_tube(&a.problem, &prepared.grid, &a.directions)).collect()
+}
+
+/// Certifies every pair of `aircraft` with their `tubes`; the `hints` are tried for the pair of
+/// the first two aircraft.
+pub fn certify(
+    aircraft: &[PreparedAircraft],
+    tubes: &[ReachTube],
+    separation: f64,
+    hints: &[Hint],
+) -> Result<Certificate> {
+    let worlds: Vec<WorldTube<'_>> = aircraft.iter().zip(tubes).map(|(a, t)| WorldTube::new(a, t)).collect();
+    let mut pairs = Vec::new();
+    for i in 0..worlds.len() {
+        for j in i + 1..worlds.len() {
+            let hints = if (i, j) == (0, 1) { hints } else { &[] };
+            pairs.push(certify_pair(&worlds[i], &worlds[j], separation, hints)?);
+        }
+    }
+    Ok(Certificate { certified: pairs.iter().all(|p| p.certified), pairs })
+}
+
+/// The planning state shared by the attempts: the scenario, its initial tubes, the encounter,
+/// and the constraints with their cached support data.
+struct Planner<'a> {
+    prepared: &'a PreparedScenario,
+    tubes: &'a [ReachTube],
+    encounter: &'a Encounter,
+    method: SynthesisMethod,
+    constraints: Vec<Constraint>,
+    part_one_rows: Vec<MarginRow>,
+    part_two_supports: Vec<SupportData>,
+}
+
+/// One round's synthesis (both stages) without verification.
+struct Synthesis {
+    records: Vec<StageRecord>,
+    part_one: StageOutcome,
+    part_two: StageOutcome,
+    finals: Option<Vec<PreparedAircraft>>,
+}
+
+impl<'a> Planner<'a> {
+    fn new(prepared: &'a PreparedScenario, tubes: &'a [ReachTube], encounter: &'a Encounter) -> Result<Self> {
+        let mut planner = Planner {
+            prepared,
+            tubes,
+            encounter,
+            method: prepared.scenario.synthesis.method,
+            constraints: Vec::new(),
+            part_one_rows: Vec::new(),
+            part_two_supports: Vec::new(),
+        };
+        let first =
+            Constraint { sample: encounter.sample, direction: encounter.l_star.clone(), allowance: 0.0 };
+        // No allowance yet: the initial tubes' growth (full control sets) would overstate it; the
+        // rounds raise it from the final tubes.
+        planner.add(first)?;
+        Ok(planner)
+    }
+
+    fn add(&mut self, c: Constraint) -> Result<()> {
+        self.part_one_rows.push(part_one_row(self.prepared, self.tubes, self.encounter, &c)?);
+        self.part_two_supports.push(part_two_support(self.prepared, self.encounter, &c)?);
+        self.constraints.push(c);
+        Ok(())
+    }
+
+    /// Raises each constraint's allowance to the interval growth of `tubes` along it (never
+    /// lowers it, so the rounds cannot cycle).
+    fn update_allowances(&mut self, aircraft: &[PreparedAircraft], tubes: &[ReachTube]) {
+        let (b, a) = (self.encounter.yielding, self.encounter.other);
+        let worlds = [WorldTube::new(&aircraft[b], &tubes[b]), WorldTube::new(&aircraft[a], &tubes[a])];
+        for c in &mut self.constraints {
+            let l = Vector::from_column_slice(&c.direction);
+            let growth = worlds[0].growth(&l, c.sample) + worlds[1].growth(&(-&l), c.sample);
+            c.allowance = c.allowance.max(growth);
+        }
+    }
+
+    /// Directions from the first aircraft to the second, for the verifier.
+    fn hints(&self) -> Vec<Hint> {
+        let sign = if self.encounter.yielding == 0 { 1.0 } else { -1.0 };
+        self.constraints
+            .iter()
+            .map(|c| Hint { sample: c.sample, direction: Vector::from_column_slice(&c.direction) * sign })
+            .collect()
+    }
+
+    /// Adds a constraint at the worst sample of every run of failing samples or intervals, with
+    /// the verifier's direction there. Returns how many were added.
+    fn add_failures(&mut self, certificate: &PairCertificate) -> Result<usize> {
+        let sign = if self.encounter.yielding == 0 { 1.0 } else { -1.0 };
+        let dim = self.encounter.l_star.len();
+        let mut added = 0;
+        for sample in worst_of_failing_runs(certificate) {
+            if self.constraints.len() >= MAX_CONSTRAINTS {
+                break;
+            }
+            let direction: Vec<f64> =
+                certificate.directions[sample * dim..(sample + 1) * dim].iter().map(|v| v * sign).collect();
+            let known = self.constraints.iter().any(|c| {
+                c.sample == sample
+                    && c.direction.iter().zip(&direction).map(|(x, y)| x * y).sum::<f64>() > 0.999
+            });
+            if !known {
+                self.add(Constraint { sample, direction, allowance: 0.0 })?;
+                added += 1;
+            }
+        }
+        Ok(added)
+    }
+
+    fn synthesise(&self, k: f64) -> Result<Synthesis> {
+        let (prepared, encounter) = (self.prepared, self.encounter);
+        let (b, a) = (&prepared.aircraft[encounter.yielding], &prepared.aircraft[encounter.other]);
+        let first = part_one(self.method, k, self.part_one_rows.clone());
+        let part_one_outcome = first.solve()?;
+        let mut records = vec![StageRecord {
+            stage: "partI",
+            aircraft: b.name.clone(),
+            problem: first,
+            outcome: part_one_outcome.clone(),
+        }];
+        if !part_one_outcome.status.is_solved() {
+            return Ok(Synthesis { records, part_one: part_one_outcome, part_two: not_run(a), finals: None });
+        }
+        let b_final = with_new_control_set(b, &part_one_outcome)?;
+        let rows = self
+            .constraints
+            .iter()
+            .zip(&self.part_two_supports)
+            .map(|(c, support)| part_two_row(prepared, encounter, c, support.clone(), &b_final))
+            .collect::<Result<Vec<_>>>()?;
+        let second = part_two(self.method, rows);
+        let part_two_outcome = second.solve()?;
+        records.push(StageRecord {
+            stage: "partII",
+            aircraft: a.name.clone(),
+            problem: second,
+            outcome: part_two_outcome.clone(),
+        });
+        let finals = if part_two_outcome.status.is_solved() {
+            let mut finals = prepared.aircraft.clone();
+            finals[encounter.other] = with_new_control_set(a, &part_two_outcome)?;
+            finals[encounter.yielding] = b_final;
+            Some(finals)
+        } else {
+            None
+        };
+        Ok(Synthesis { records, part_one: part_one_outcome, part_two: part_two_outcome, finals })
+    }
+}
+
+/// Per run of consecutive samples whose margin or following interval fails, the sample with the
+/// least margin (sample 0 excluded: the initial sets are given).
+fn worst_of_failing_runs(c: &PairCertificate) -> Vec<usize> {
+    let worst_at = |j: usize| {
+        let interval = c.interval_margins.get(j).copied().unwrap_or(f64::INFINITY);
+        let m = c.sample_margins[j].min(interval);
+        if m.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            m
+        }
+    };
+    let mut picks = Vec::new();
+    let mut run: Option<(usize, f64)> = None;
+    for j in 1..c.sample_margins.len() {
+        let m = worst_at(j);
+        if m < 0.0 {
+            run = match run {
+                Some((best, value)) if value <= m => Some((best, value)),
+                _ => Some((j, m)),
+            };
+        } else if let Some((best, _)) = run.take() {
+            picks.push(best);
+        }
+    }
+    picks.extend(run.map(|(best, _)| best));
+    picks
+}
+
+fn not_run(aircraft: &PreparedAircraft) -> StageOutcome {
+    let m = aircraft.model.input_dim();
+    StageOutcome {
+        status: SolveStatus::NotRun,
+        iterations: 0,
+        objective: f64::NAN,
+        q: vec![0.0; m],
+        shape_root: vec![0.0; m * m],
+        log_det: f64::NAN,
+        margin: f64::NAN,
+        rows: 0,
+    }
+}
+
+/// The last round of an attempt: its synthesis, final tubes' certificate, and round count.
+struct Round {
+    synthesis: Synthesis,
+    certificate: Option<Certificate>,
+    rounds: usize,
+}
+
+/// Runs the rounds of one attempt at `k`: synthesise, verify, add the failures, repeat.
+fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
+    let prepared = planner.prepared;
+    let separation = prepared.scenario.separation;
+    let mut rounds = 0;
+    loop {
+        rounds += 1;
+        let synthesis = planner.synthesise(k)?;
+        let Some(finals) = &synthesis.finals else {
+            return Ok(Round { synthesis, certificate: None, rounds });
+        };
+        let tubes = compute_tubes(prepared, finals)?;
+        let certificate = certify(finals, &tubes, separation, &planner.hints())?;
+        let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
+        planner.update_allowances(finals, &tubes);
+        let raised =
+            planner.constraints.iter().zip(&before).any(|(c, b)| c.allowance > *b * (1.0 + 1e-9) + 1e-12);
+        if certificate.certified || rounds >= MAX_ROUNDS {
+            return Ok(Round { synthesis, certificate: Some(certificate), rounds });
+        }
+        let added = match certificate.pairs.first() {
+            Some(pair) => planner.add_failures(pair)?,
+            None => 0,
+        };
+        if added == 0 && !raised {
+            return Ok(Round { synthesis, certificate: Some(certificate), rounds });
+        }
+    }
+}
+
+/// Runs the whole pipeline on a two-aircraft scenario.
+pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
+    let options = &prepared.scenario.synthesis;
+    let separation = prepared.scenario.separation;
+    let tubes = compute_tubes(prepared, &prepared.aircraft)?;
+    let initial = certify(&prepared.aircraft, &tubes, separation, &[])?;
+    let encounter = find_encounter(prepared, &tubes)?;
+    let mut planner = Planner::new(prepared, &tubes, &encounter)?;
+    let mut attempts = Vec::new();
+    let mut k = options.k;
+    let mut last: Option<Round> = None;
+    for index in 0..MAX_K_ATTEMPTS {
+        if index > 0 {
+            k *= K_DECREASE;
+        }
+        let round = attempt(&mut planner, k)?;
+        let certificate = round.certificate.as_ref();
+        attempts.push(Attempt {
+            k,
+            rounds: round.rounds,
+            constraints: planner.constraints.len(),
+            part_one: round.synthesis.part_one.clone(),
+            part_two: round.synthesis.part_two.clone(),
+            certified: certificate.map(|c| c.certified),
+            min_margin: certificate.map(min_margin),
+        });
+        let done =
+            certificate.is_some_and(|c| c.certified) || round.synthesis.part_one.status.is_infeasible();
+        last = Some(round);
+        if done {
+            break;
+        }
+    }
+    let pareto = options
+        .pareto_k
+        .iter()
+        .map(|&k| {
+            let s = planner.synthesise(k)?;
+            Ok(ParetoPoint { k, part_one: s.part_one, part_two: s.part_two })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let Some(Round { synthesis, certificate: final_certificate, .. }) = last else {
+        return Err(Error::new(ErrorCode::Numerical, "the k schedule ran no attempt"));
+    };
+    let outcome = outcome_of(&synthesis, final_certificate.as_ref());
+    let control_sets = control_set_results(prepared, &synthesis);
+    let roles = [encounter.yielding, encounter.other].map(|i| prepared.aircraft[i].name.clone());
+    let report = SolveReport {
+        engine: format!("reachguard {}", env!("CARGO_PKG_VERSION")),
+        scenario: prepared.scenario.name.clone(),
+        method: planner.method,
+        separation,
+        roles,
+        encounter: encounter.clone(),
+        constraints: planner.constraints.clone(),
+        initial,
+        attempts,
+        outcome,
+        certified: outcome == SolveOutcome::Certified,
+        k,
+        control_sets,
+        final_certificate,
+        pareto,
+    };
+    Ok(SolveRun { report, stages: synthesis.records })
+}
+
+fn min_margin(c: &Certificate) -> f64 {
+    c.pairs.iter().map(|p| p.min_margin).fold(f64::INFINITY, f64::min)
+}
+
+fn outcome_of(s: &Synthesis, certificate: Option<&Certificate>) -> SolveOutcome {
+    match certificate {
+        Some(c) if c.certified => SolveOutcome::Certified,
+        Some(_) => SolveOutcome::NotCertified,
+        None if !s.part_one.status.is_solved() => SolveOutcome::PartOneFailed,
+        None => SolveOutcome::PartTwoFailed,
+    }
+}
+
+fn control_set_results(prepared: &PreparedScenario, s: &Synthesis) -> Vec<ControlSetResult> {
+    let Some(finals) = &s.finals else { return Vec::new() };
+    prepared
+        .aircraft
+        .iter()
+        .zip(finals)
+        .map(|(original, synthesised)| ControlSetResult {
+            name: original.name.clone(),
+            original: set_report(&original.control_set),
+            synthesised: set_report(&synthesised.control_set),
+            log_volume_ratio: s
+                .records
+                .iter()
+                .find(|r| r.aircraft == original.name)
+                .map_or(0.0, |r| r.outcome.log_det),
+        })
+        .collect()
+}

@@ -1,0 +1,198 @@
+//! A sound bound on how far a reach set's support can grow between two samples.
+//!
+//! For `t = t_j + delta`, `0 <= delta <= Delta` (the sample step), the deviation reach set obeys
+//! `R(t) = Phi(delta) R(t_j) ⊕ S(delta)` with `S(delta) = { int_0^delta Phi(delta - s) sum_i B_i u_i(s) ds }`,
+//! and the world set adds the steady trajectory `x*(t) = x*(t_j) + delta dx*/dt`. Expanding
+//! `Phi(s)' = sum_k s^k A'^k / k!` and using that support functions are sublinear:
+//!
+//! `rho(l | R_w(t)) <= rho(l | R_w(t_j)) + growth_j(l)`, with
+//!
+//! `growth_j(l) = Delta [<l, dx*/dt>]+ + sum_{k=1..K} Delta^k / k! [rho(A'^k l | R(t_j))]+ + rem_x`
+//! `            + sum_i sum_{k=0..K-1} Delta^{k+1} / (k+1)! [rho(B_i' A'^k l | U_i)]+ + rem_u`,
+//!
+//! (`[x]+ = max(x, 0)`; `rho(. | R(t_j))` from the external ellipsoids, each an outer set). The
+//! tails are bounded in the scaled coordinates `y = D^{-1} x`, `D` diagonal and positive (any `D`
+//! is sound; one that balances the state's units makes the bound tight):
+//! with `Ã = D^{-1} A D`, `x = |Ã|_F Delta`, `tail_K(x) = e^x - sum_{k<=K} x^k / k!`,
+//!
+//! `rem_x = tail_K(x) |D l| max_{x in R(t_j)} |D^{-1} x|`,
+//! `rem_u = Delta tail_{K-1}(x) |D l| sum_i |D^{-1} B_i|_F max_{u in U_i} |u|`.
+//!
+//! `K` is the least order whose tail factor is below [`TAIL_TOLERANCE`], at most [`MAX_ORDER`].
+//! The first term, `Delta rho(A' l | R(t_j))`, is "speed times step"; the others are of higher
+//! order in `Delta`.
+
+use crate::dynamics::LinearizedModel;
+use crate::linalg::{sqrt_quad_form, Mat, Vector};
+use crate::reach::{ReachProblem, ReachTube};
+
+/// Largest Taylor order `K`.
+pub const MAX_ORDER: usize = 12;
+/// Stop raising `K` once `tail_K(x)` is below this.
+const TAIL_TOLERANCE: f64 = 1e-12;
+/// Scale entries below this fraction of the largest are raised to it (keeps `D^{-1}` finite).
+const SCALE_FLOOR_REL: f64 = 1e-9;
+
+/// The per-aircraft data of the bound.
+#[derive(Debug, Clone)]
+pub struct IntervalBound {
+    delta: f64,
+    order: usize,
+    a_t: Mat,
+    scale: Vector,
+    state_tail: f64,
+    input_tail: f64,
+    trim_rate: Vector,
+    channels: Vec<Channel>,
+    scaled_radius: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+struct Channel {
+    b_t: Mat,
+    center: Vector,
+    shape: Mat,
+    /// `|D^{-1} B_i|_F max_{u in U_i} |u|`.
+    tail_weight: f64,
+}
+
+impl IntervalBound {
+    /// The bound for `tube` of `problem` (deviation coordinates) on `model`'s steady trajectory.
+    pub fn new(problem: &ReachProblem, model: &LinearizedModel, tube: &ReachTube) -> Self {
+        let n = tube.n;
+        let scale = state_scale(tube);
+        let scaled_a = Mat::from_fn(n, n, |i, j| problem.a[(i, j)] * scale[j] / scale[i]);
+        let delta = tube.grid.sample_step();
+        let x = scaled_a.norm() * delta;
+        let order = (1..=MAX_ORDER).find(|&k| tail(x, k) <= TAIL_TOLERANCE).unwrap_or(MAX_ORDER);
+        let channels = problem
+            .inputs
+            .iter()
+            .map(|c| {
+                let scaled_b =
+                    Mat::from_fn(c.matrix.nrows(), c.matrix.ncols(), |i, j| c.matrix[(i, j)] / scale[i]);
+                let max_norm = c.set.center().norm() + c.set.shape().trace().max(0.0).sqrt();
+                Channel {
+                    b_t: c.matrix.transpose(),
+                    center: c.set.center().clone(),
+                    shape: c.set.shape().clone(),
+                    tail_weight: scaled_b.norm() * max_norm,
+                }
+            })
+            .collect();
+        let scaled_radius = (0..tube.sample_count()).map(|k| scaled_radius(tube, &scale, k)).collect();
+        IntervalBound {
+            delta,
+            order,
+            a_t: problem.a.transpose(),
+            scale,
+            state_tail: tail(x, order),
+            input_tail: tail(x, order - 1),
+            trim_rate: model.trim_rate.clone(),
+            channels,
+            scaled_radius,
+        }
+    }
+
+    /// The Taylor order `K` in use.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    /// `growth_j(l)`: how much `rho(l | R_w(t))` can exceed `rho(l | R_w(t_j))` for
+    /// `t in [t_j, t_j + Delta]`. `l` is a state-space direction.
+    pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize) -> f64 {
+        let delta = self.delta;
+        let mut total = delta * l.dot(&self.trim_rate).max(0.0);
+        // power = A'^k l; coefficient = Delta^k / k!.
+        let mut power = l.clone();
+        let mut coefficient = 1.0;
+        for k in 0..self.order {
+            // Inputs: Delta^{k+1} / (k+1)! [rho(B' A'^k l | U)]+.
+            let input_coefficient = coefficient * delta / (k + 1) as f64;
+            for c in &self.channels {
+                let v = &c.b_t * &power;
+                total += input_coefficient * (v.dot(&c.center) + sqrt_quad_form(&c.shape, &v)).max(0.0);
+            }
+            power = &self.a_t * &power;
+            coefficient = input_coefficient;
+            total += coefficient * tube.external_support(&power, j).max(0.0);
+        }
+        let scaled_l = l.component_mul(&self.scale).norm();
+        total += self.state_tail * scaled_l * self.scaled_radius[j];
+        total +=
+            delta * self.input_tail * scaled_l * self.channels.iter().map(|c| c.tail_weight).sum::<f64>();
+        total
+    }
+}
+
+/// `e^x - sum_{k<=order} x^k / k!` (non-negative for `x >= 0`), summed from the tail so that it
+/// does not cancel.
+fn tail(x: f64, order: usize) -> f64 {
+    let mut term = 1.0;
+    for k in 1..=order {
+        term *= x / k as f64;
+    }
+    // term = x^order / order!; sum the series beyond it until it no longer changes.
+    let mut sum = 0.0;
+    let mut k = order;
+    loop {
+        k += 1;
+        term *= x / k as f64;
+        let next = sum + term;
+        if next == sum || k > order + 1000 {
+            return next;
+        }
+        sum = next;
+    }
+}
+
+/// `D`: per state, the largest `|c_i| + half-width_i` over the samples (half-width from the
+/// external with the least extent along `e_i`), floored so that `D^{-1}` stays finite.
+fn state_scale(tube: &ReachTube) -> Vector {
+    let n = tube.n;
+    let mut scale = Vector::zeros(n);
+    for k in 0..tube.sample_count() {
+        for i in 0..n {
+            let half_width = (0..tube.direction_count)
+                .map(|d| tube.external_shape(d, k)[(i, i)].max(0.0).sqrt())
+                .fold(f64::INFINITY, f64::min);
+            let half_width = if half_width.is_finite() { half_width } else { 0.0 };
+            scale[i] = f64::max(scale[i], tube.centers[k][i].abs() + half_width);
+        }
+    }
+    let largest = scale.max();
+    let floor = if largest > 0.0 { largest * SCALE_FLOOR_REL } else { 1.0 };
+    scale.map(|s| s.max(floor))
+}
+
+/// `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + min_d sqrt(tr(D^{-1} X_d D^{-1}))`.
+fn scaled_radius(tube: &ReachTube, scale: &Vector, k: usize) -> f64 {
+    let centre = tube.centers[k].component_div(scale).norm();
+    let spread = (0..tube.direction_count)
+        .map(|d| {
+            let x = tube.external_shape(d, k);
+            (0..tube.n).map(|i| x[(i, i)].max(0.0) / (scale[i] * scale[i])).sum::<f64>().sqrt()
+        })
+        .fold(f64::INFINITY, f64::min);
+    centre + if spread.is_finite() { spread } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tail_matches_the_exponential() {
+        for &x in &[0.0_f64, 0.01, 0.3, 1.0, 3.0] {
+            for order in 0..6 {
+                let partial: f64 =
+                    (0..=order).map(|k| x.powi(k as i32) / (1..=k).product::<usize>() as f64).sum();
+                let expected = x.exp() - partial;
+                let t = tail(x, order);
+                assert!(t >= 0.0);
+                assert!((t - expected).abs() <= 1e-12 * x.exp(), "x {x} order {order}: {t} vs {expected}");
+            }
+        }
+    }
+}

@@ -1,0 +1,299 @@
+//! The independent verifier: it trusts no optimiser, only reach tubes recomputed from the
+//! control sets, and certifies that two aircraft keep the separation `d` over the whole horizon.
+//!
+//! For every sample `t_j` it looks for a unit direction `l` (position space, from the first
+//! aircraft towards the second) with
+//!
+//! `margin_j = -rho_up(-l | R_second(t_j)) - rho_up(l | R_first(t_j)) - d >= 0`,
+//!
+//! where `rho_up` are upper bounds on the world support functions: the least of the external
+//! supports and the rigorous per-step bound (DESIGN.md §2). For the interval after `t_j` it
+//! subtracts the sound growth bound of [`interval`] for both aircraft along the same `l`:
+//!
+//! `interval_margin_j = margin_j - growth_first_j(l) - growth_second_j(-l) >= 0`.
+//!
+//! A pair is certified only if every sample and every interval passes; a scenario only if every
+//! pair is. Any `l` proves separation, so finding one is a search (it can fail to find one where
+//! one exists, never the other way round).
+
+pub mod interval;
+
+use serde::Serialize;
+
+use crate::ellipsoid::{Ellipsoid, Proximity};
+use crate::error::Result;
+use crate::linalg::Vector;
+use crate::reach::directions::SplitMix64;
+use crate::reach::ReachTube;
+use crate::scenario::PreparedAircraft;
+use interval::IntervalBound;
+
+/// Random local-search trials per sample when the first candidates do not pass.
+pub const SEARCH_TRIALS: usize = 60;
+
+/// One aircraft's tube in world coordinates, with its interval bound.
+pub struct WorldTube<'a> {
+    /// The aircraft.
+    pub aircraft: &'a PreparedAircraft,
+    /// Its tube (deviation coordinates).
+    pub tube: &'a ReachTube,
+    bound: IntervalBound,
+}
+
+impl<'a> WorldTube<'a> {
+    /// Pairs `aircraft` with its `tube`.
+    pub fn new(aircraft: &'a PreparedAircraft, tube: &'a ReachTube) -> Self {
+        let bound = IntervalBound::new(&aircraft.problem, &aircraft.model, tube);
+        WorldTube { aircraft, tube, bound }
+    }
+
+    /// The state-space vector of a position-space direction.
+    pub fn embed(&self, l_pos: &Vector) -> Vector {
+        let mut l = Vector::zeros(self.tube.n);
+        for (k, &axis) in self.aircraft.model.position_axes.iter().enumerate() {
+            l[axis] = l_pos[k];
+        }
+        l
+    }
+
+    /// The nominal (centre) position at sample `k`, world coordinates.
+    pub fn position(&self, k: usize) -> Vector {
+        let c = &self.tube.centers[k] + self.aircraft.model.trim_at(self.tube.grid.time(k));
+        Vector::from_iterator(
+            self.aircraft.model.position_axes.len(),
+            self.aircraft.model.position_axes.iter().map(|&i| c[i]),
+        )
+    }
+
+    /// The interval bound's `growth_k` along position direction `l_pos` (0 at the last sample).
+    pub fn growth(&self, l_pos: &Vector, k: usize) -> f64 {
+        if k + 1 >= self.tube.sample_count() {
+            return 0.0;
+        }
+        self.bound.growth(self.tube, &self.embed(l_pos), k)
+    }
+
+    fn trim_support(&self, l: &Vector, k: usize) -> f64 {
+        l.dot(&self.aircraft.model.trim_at(self.tube.grid.time(k)))
+    }
+
+    /// Upper bound of the world support along position direction `l_pos` from the external
+    /// ellipsoids (cheap; used for the search).
+    fn external_support(&self, l_pos: &Vector, k: usize) -> f64 {
+        let l = self.embed(l_pos);
+        self.tube.external_support(&l, k) + self.trim_support(&l, k)
+    }
+
+    /// The best upper bound of the world support: externals and the rigorous per-step bound.
+    fn outer_support(&self, l_pos: &Vector, k: usize) -> f64 {
+        let l = self.embed(l_pos);
+        self.tube.outer_support(&l, k) + self.trim_support(&l, k)
+    }
+
+    /// The external ellipsoid reaching least far along `l_pos`, projected on position (world).
+    fn tightest_external(&self, l_pos: &Vector, k: usize) -> Result<Ellipsoid> {
+        let l = self.embed(l_pos);
+        let best = (0..self.tube.direction_count)
+            .map(|d| (crate::linalg::sqrt_quad_form(&self.tube.external_shape(d, k), &l), d))
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .map_or(0, |(_, d)| d);
+        let e = self.tube.external_ellipsoid(best, k);
+        let trim = self.aircraft.model.trim_at(self.tube.grid.time(k));
+        Ellipsoid::from_parts_unchecked(e.center() + trim, e.shape().clone())
+            .project(&self.aircraft.model.position_axes)
+    }
+}
+
+/// The certificate of one pair.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct PairCertificate {
+    /// Names, `[first, second]`.
+    pub pair: [String; 2],
+    /// Every sample and interval passed.
+    pub certified: bool,
+    /// The least of all sample and interval margins (m).
+    pub min_margin: f64,
+    /// Where it occurs: the sample index, or the index of the interval's first sample.
+    pub min_margin_index: usize,
+    /// Its time (s): the sample time, or the start of the interval.
+    pub min_margin_time: f64,
+    /// Whether the least margin is at a sample (`"sample"`) or between samples (`"interval"`).
+    pub min_margin_at: &'static str,
+    /// Samples whose margin is negative.
+    pub failed_samples: usize,
+    /// Intervals whose margin is negative.
+    pub failed_intervals: usize,
+    /// Taylor orders of the interval bounds, `[first, second]`.
+    pub interval_orders: [usize; 2],
+    /// `margin_j` per sample (m).
+    pub sample_margins: Vec<f64>,
+    /// `interval_margin_j` for `[t_j, t_{j+1}]` (m), one fewer than samples.
+    pub interval_margins: Vec<f64>,
+    /// The direction used at each sample, flat `[sample][position axis]`.
+    pub directions: Vec<f64>,
+}
+
+/// A direction worth trying at a sample (from the first aircraft towards the second): a guess,
+/// for instance from the synthesis; it is checked like any other candidate.
+#[derive(Debug, Clone)]
+pub struct Hint {
+    /// Sample index.
+    pub sample: usize,
+    /// Unit position-space direction.
+    pub direction: Vector,
+}
+
+/// Certifies that `first` and `second` keep `separation` apart (world position) on their
+/// common grid, trying the `hints` besides its own candidates.
+pub fn certify_pair(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    separation: f64,
+    hints: &[Hint],
+) -> Result<PairCertificate> {
+    let samples = first.tube.sample_count();
+    let mut sample_margins = Vec::with_capacity(samples);
+    let mut interval_margins = Vec::with_capacity(samples.saturating_sub(1));
+    let mut directions = Vec::new();
+    let mut previous: Option<Vector> = None;
+    for k in 0..samples {
+        let mut guesses: Vec<Vector> = previous.iter().cloned().collect();
+        guesses.extend(hints.iter().filter(|h| h.sample == k).map(|h| h.direction.clone()));
+        let (l, margin) = best_direction(first, second, separation, k, &guesses)?;
+        if k + 1 < samples {
+            interval_margins.push(margin - first.growth(&l, k) - second.growth(&(-&l), k));
+        }
+        sample_margins.push(margin);
+        directions.extend_from_slice(l.as_slice());
+        previous = Some(l);
+    }
+    Ok(summarise(first, second, sample_margins, interval_margins, directions))
+}
+
+fn summarise(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    sample_margins: Vec<f64>,
+    interval_margins: Vec<f64>,
+    directions: Vec<f64>,
+) -> PairCertificate {
+    // NaN counts as the worst margin: it proves nothing.
+    let key = |m: f64| if m.is_nan() { f64::NEG_INFINITY } else { m };
+    let worst = |v: &[f64]| v.iter().copied().enumerate().min_by(|a, b| key(a.1).total_cmp(&key(b.1)));
+    let (index, min_margin, at) = match (worst(&sample_margins), worst(&interval_margins)) {
+        (Some(s), Some(i)) if key(i.1) < key(s.1) => (i.0, i.1, "interval"),
+        (Some(s), _) => (s.0, s.1, "sample"),
+        (None, _) => (0, f64::NAN, "sample"),
+    };
+    // NaN fails: it proves nothing.
+    let failed = |v: &[f64]| v.iter().filter(|m| m.is_nan() || **m < 0.0).count();
+    let failed_samples = failed(&sample_margins);
+    let failed_intervals = failed(&interval_margins);
+    PairCertificate {
+        pair: [first.aircraft.name.clone(), second.aircraft.name.clone()],
+        certified: failed_samples == 0 && failed_intervals == 0 && !sample_margins.is_empty(),
+        min_margin,
+        min_margin_index: index,
+        min_margin_time: first.tube.grid.time(index),
+        min_margin_at: at,
+        failed_samples,
+        failed_intervals,
+        interval_orders: [first.bound.order(), second.bound.order()],
+        sample_margins,
+        interval_margins,
+        directions,
+    }
+}
+
+/// The direction with the best margin found at sample `k`, and that margin (from the best
+/// upper bounds). Candidates: the guesses (the previous sample's direction, hints), the centre
+/// offset, the normal of the tightest projected externals; then a short local search.
+fn best_direction(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    separation: f64,
+    k: usize,
+    guesses: &[Vector],
+) -> Result<(Vector, f64)> {
+    let cheap = |l: &Vector| -second.external_support(&(-l), k) - first.external_support(l, k) - separation;
+    let offset = second.position(k) - first.position(k);
+    let mut candidates: Vec<Vector> =
+        guesses.iter().filter(|g| g.norm() > 0.0).map(|g| g.normalize()).collect();
+    if offset.norm() > 0.0 {
+        candidates.push(offset.normalize());
+    }
+    if candidates.is_empty() {
+        candidates.push(unit_axis(offset.len()));
+    }
+    let pick = |cands: &[Vector]| -> (Vector, f64) {
+        cands.iter().map(|l| (l.clone(), cheap(l))).fold((cands[0].clone(), f64::NEG_INFINITY), |b, c| {
+            if c.1 > b.1 {
+                c
+            } else {
+                b
+            }
+        })
+    };
+    let (mut best, mut best_value) = pick(&candidates);
+    if best_value < 0.0 {
+        if let Some(normal) = separating_normal(first, second, &best, k)? {
+            let value = cheap(&normal);
+            if value > best_value {
+                (best, best_value) = (normal, value);
+            }
+        }
+    }
+    if best_value < 0.0 {
+        (best, best_value) = local_search(best, best_value, &cheap);
+    }
+    // The cheap value is already an upper-bound margin; the rigorous bound may only raise it.
+    let rigorous = -second.outer_support(&(-&best), k) - first.outer_support(&best, k) - separation;
+    Ok((best.clone(), best_value.max(rigorous)))
+}
+
+/// The normal of the separating hyperplane of the two externals that reach least far towards
+/// each other along `l`, if they are disjoint.
+fn separating_normal(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    l: &Vector,
+    k: usize,
+) -> Result<Option<Vector>> {
+    let a = first.tightest_external(l, k)?;
+    let b = second.tightest_external(&(-l), k)?;
+    Ok(match a.distance(&b) {
+        Ok(Proximity::Separated { direction, .. }) => Some(direction),
+        _ => None,
+    })
+}
+
+/// Random local search over unit vectors near `start` (deterministic seed).
+fn local_search(start: Vector, start_value: f64, f: &dyn Fn(&Vector) -> f64) -> (Vector, f64) {
+    let mut rng = SplitMix64(0x5EA2C4);
+    let (mut best, mut best_value) = (start, start_value);
+    let mut radius = 0.3;
+    for _ in 0..SEARCH_TRIALS {
+        let trial = &best + Vector::from_fn(best.len(), |_, _| rng.normal() * radius);
+        let norm = trial.norm();
+        if !(norm > 0.0 && norm.is_finite()) {
+            continue;
+        }
+        let trial = trial / norm;
+        let value = f(&trial);
+        if value > best_value {
+            (best, best_value) = (trial, value);
+        } else {
+            radius = (radius * 0.93).max(1e-4);
+        }
+    }
+    (best, best_value)
+}
+
+fn unit_axis(n: usize) -> Vector {
+    let mut e = Vector::zeros(n);
+    if n > 0 {
+        e[0] = 1.0;
+    }
+    e
+}
