@@ -10,7 +10,8 @@
 //! `growth_j(l) = Delta [<l, dx*/dt>]+ + sum_{k=1..K} Delta^k / k! [rho(A'^k l | R(t_j))]+ + rem_x`
 //! `            + sum_i sum_{k=0..K-1} Delta^{k+1} / (k+1)! [rho(B_i' A'^k l | U_i)]+ + rem_u`,
 //!
-//! (`[x]+ = max(x, 0)`; `rho(. | R(t_j))` from the external ellipsoids, each an outer set). The
+//! (`[x]+ = max(x, 0)`; `rho(. | R(t_j))` from the outer tube: the rigorous per-step bound for
+//! `k = 1`, the external ellipsoids, each an outer set, for higher orders). The
 //! tails are bounded in the scaled coordinates `y = D^{-1} x`, `D` diagonal and positive (any `D`
 //! is sound; one that balances the state's units makes the bound tight):
 //! with `Ã = D^{-1} A D`, `x = |Ã|_F Delta`, `tail_K(x) = e^x - sum_{k<=K} x^k / k!`,
@@ -116,7 +117,11 @@ impl IntervalBound {
             }
             power = &self.a_t * &power;
             coefficient = input_coefficient;
-            total += coefficient * tube.external_support(&power, j).max(0.0);
+            // The first-order term ("speed times step") dominates: give it the best bound, the
+            // rigorous per-step one included; the externals suffice for the higher orders.
+            let support =
+                if k == 0 { tube.outer_support(&power, j) } else { tube.external_support(&power, j) };
+            total += coefficient * support.max(0.0);
         }
         let scaled_l = l.component_mul(&self.scale).norm();
         total += self.state_tail * scaled_l * self.scaled_radius[j];
