@@ -10,3 +10,7 @@ echo "== cargo build --target wasm32-unknown-unknown --release"
 cargo build --release --lib --target wasm32-unknown-unknown
 echo "== cargo test --release"
 cargo test --release --workspace
+echo "== Python cross-check of the synthesis (cvxpy + Clarabel, venv in .venv)"
+bash scripts/python-env.sh
+cargo build --release --bin reachguard
+REACHGUARD_BIN="$PWD/target/release/reachguard" .venv/bin/python -m pytest python/tests -q

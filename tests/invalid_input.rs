@@ -403,6 +403,12 @@ fn non_finite_struct_cases() -> Vec<StructCase> {
         struct_case("NaN separation", |s| s.separation = f64::NAN, ErrorCode::NonFinite, "separation"),
         struct_case("NaN k", |s| s.synthesis.k = f64::NAN, ErrorCode::NonFinite, "synthesis.k"),
         struct_case(
+            "NaN in paretoK",
+            |s| s.synthesis.pareto_k = vec![1.0, f64::NAN],
+            ErrorCode::NonFinite,
+            "synthesis.paretoK[1]",
+        ),
+        struct_case(
             "infinite tau",
             |s| s.synthesis.tau = Some(f64::INFINITY),
             ErrorCode::NonFinite,
@@ -466,6 +472,18 @@ fn out_of_range_cases() -> Vec<Case> {
         case("zero substeps", mutated(|v| v["substeps"] = json!(0)), ErrorCode::OutOfRange, "substeps"),
         case("k = 0", mutated(|v| v["synthesis"]["k"] = json!(0.0)), ErrorCode::OutOfRange, "synthesis.k"),
         case("k < 0", mutated(|v| v["synthesis"]["k"] = json!(-1.0)), ErrorCode::OutOfRange, "synthesis.k"),
+        case(
+            "zero in paretoK",
+            mutated(|v| v["synthesis"]["paretoK"] = json!([0.5, 0.0])),
+            ErrorCode::OutOfRange,
+            "synthesis.paretoK[1]",
+        ),
+        case(
+            "too many paretoK values",
+            mutated(|v| v["synthesis"]["paretoK"] = json!(vec![0.5; 65])),
+            ErrorCode::LimitExceeded,
+            "synthesis.paretoK",
+        ),
         case(
             "tau after the horizon",
             mutated(|v| v["synthesis"]["tau"] = json!(6.0)),

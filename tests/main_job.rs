@@ -63,3 +63,37 @@ fn projections_for_drawing_nest_inner_inside_outer() {
     let xyz = project_sample(&tube, k, &[0, 1, 2], &offset).unwrap();
     assert!(xyz.external.iter().all(|e| e.dim() == 3));
 }
+
+#[test]
+fn cli_solve_certifies_and_exports_its_programs() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/fixedwing-pair.json");
+    let export = std::env::temp_dir().join(format!("reachguard-stages-{}.json", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_reachguard"))
+        .args(["solve", path, "--export-problems", export.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["certified"], true);
+    assert_eq!(json["outcome"], "certified");
+    assert_eq!(json["initial"]["certified"], false);
+    assert_eq!(json["controlSets"].as_array().unwrap().len(), 2);
+    let stages: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&export).unwrap()).unwrap();
+    let stages = stages["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 2);
+    assert_eq!(stages[0]["stage"], "partI");
+    assert!(!stages[0]["margins"][0]["stepRoots"].as_array().unwrap().is_empty());
+    std::fs::remove_file(&export).ok();
+}
+
+#[test]
+fn cli_solve_rejects_an_unknown_method() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/fixedwing-pair.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_reachguard"))
+        .args(["solve", path, "--method", "fastest"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err: serde_json::Value = serde_json::from_slice(&out.stderr).unwrap();
+    assert_eq!(err["code"], "invalid_field");
+}

@@ -53,6 +53,38 @@ impl SupportData {
         self.step_roots.iter().map(|r| (q_root * r).norm() * self.h.sqrt()).sum::<f64>() + self.step_remainder
     }
 
+    /// The same bound with fewer second-order cones: runs of consecutive steps are merged into
+    /// one root, `sqrt(h) sum_{i in run} |Q R_i|_F <= sqrt(b h) |Q (sum_i R_i^2)^{1/2}|_F`
+    /// (Cauchy–Schwarz over the `b` steps of the run, so the bound stays sound), stored as
+    /// `sqrt(b) (sum_i R_i^2)^{1/2}` so that the bound keeps its form. A run grows while the
+    /// merged bound at `Q = I` exceeds the sum of its steps' by at most `tolerance` (relative)
+    /// and it has at most `max_steps` steps.
+    pub fn merged(&self, tolerance: f64, max_steps: usize) -> Result<SupportData> {
+        let mut roots = Vec::new();
+        let mut remainder = self.step_remainder;
+        let mut i = 0;
+        while i < self.step_roots.len() {
+            let mut gram = &self.step_roots[i] * &self.step_roots[i];
+            let mut separate = self.step_roots[i].norm();
+            let mut end = i + 1;
+            while end < self.step_roots.len() && end - i < max_steps.max(1) {
+                let next = &gram + &self.step_roots[end] * &self.step_roots[end];
+                let next_separate = separate + self.step_roots[end].norm();
+                let merged = (((end + 1 - i) as f64) * next.trace().max(0.0)).sqrt();
+                if merged > (1.0 + tolerance) * next_separate {
+                    break;
+                }
+                (gram, separate, end) = (next, next_separate, end + 1);
+            }
+            let (root, dropped) = clean_root(&gram)?;
+            let b = (end - i) as f64;
+            roots.push(root * b.sqrt());
+            remainder += (b * self.h).sqrt() * dropped;
+            i = end;
+        }
+        Ok(SupportData { step_roots: roots, step_remainder: remainder, ..self.clone() })
+    }
+
     /// An upper bound on `rho(l | R(tau))` for the new control set `E(q, Q^2)` (normalised
     /// coordinates), by the exact-support method.
     pub fn support_upper_bound(&self, q: &Vector, q_root: &Mat) -> f64 {
@@ -252,6 +284,30 @@ mod tests {
         let before = ExactSupport::new(&p, h, 1e-13).unwrap().support(&l, tau).unwrap().value;
         let after = ExactSupport::new(&shifted, h, 1e-13).unwrap().support(&l, tau).unwrap().value;
         assert!(((after - before) - data.linear.dot(&q)).abs() <= 1e-9 * (1.0 + before.abs()));
+    }
+
+    #[test]
+    fn merged_steps_keep_the_bound_sound_and_close() {
+        let p = quadrotor_problem();
+        let mut l = Vector::zeros(10);
+        l[0] = 0.6;
+        l[1] = 0.8;
+        let data = support_data(&p, &l, 0.025, 160).unwrap();
+        let merged = data.merged(1e-3, 16).unwrap();
+        // Measured: 160 steps become 66 cones at this tolerance.
+        assert!(merged.step_roots.len() < data.step_roots.len() / 2, "{}", merged.step_roots.len());
+        let identity = Mat::identity(3, 3);
+        assert!(merged.step_bound(&identity) <= (1.0 + 1e-3) * data.step_bound(&identity));
+        let mut rng = crate::reach::directions::SplitMix64(3);
+        for _ in 0..50 {
+            // Random Q with |Q|_2 <= 1.
+            let a = Mat::from_fn(3, 3, |_, _| rng.normal());
+            let q = &a * a.transpose();
+            let q = &q / q.norm();
+            let (fine, coarse) = (data.step_bound(&q), merged.step_bound(&q));
+            assert!(coarse >= fine * (1.0 - 1e-12), "{coarse} < {fine}");
+            assert!(coarse <= fine * 1.05, "{coarse} vs {fine}");
+        }
     }
 
     #[test]

@@ -51,6 +51,16 @@ pub struct Constraint {
 /// verifier's evaluation of the same bound (m, plus the same fraction of the offset).
 pub const MARGIN_SLACK: f64 = 1e-7;
 
+/// Merging of steps for the exact-support cones ([`SupportData::merged`]): at most this much
+/// looser at `Q = I`, and at most [`MAX_MERGED_STEPS`] steps per cone.
+pub const MERGE_TOLERANCE: f64 = 1e-3;
+/// See [`MERGE_TOLERANCE`].
+pub const MAX_MERGED_STEPS: usize = 16;
+
+fn stage_data(problem: &crate::reach::ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
+    support_data(problem, l, h, steps)?.merged(MERGE_TOLERANCE, MAX_MERGED_STEPS)
+}
+
 fn steps_to(prepared: &PreparedScenario, sample: usize) -> (f64, usize) {
     (prepared.grid.step(), sample * prepared.grid.substeps)
 }
@@ -66,7 +76,7 @@ pub fn part_one_row(
     let b = &prepared.aircraft[encounter.yielding];
     let l_b = embed(b, &constraint.direction);
     let (h, steps) = steps_to(prepared, constraint.sample);
-    let support = support_data(&b.problem, &l_b, h, steps)?;
+    let support = stage_data(&b.problem, &l_b, h, steps)?;
     let l = Vector::from_column_slice(&constraint.direction);
     let other_nominal = l.dot(&nominal_position(prepared, tubes, encounter.other, constraint.sample));
     let b_constant = support.constant + l_b.dot(&b.model.trim_at(prepared.grid.time(constraint.sample)));
@@ -106,7 +116,7 @@ pub fn part_two_support(
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
     let (h, steps) = steps_to(prepared, constraint.sample);
-    support_data(&a.problem, &embed(a, &towards_b), h, steps)
+    stage_data(&a.problem, &embed(a, &towards_b), h, steps)
 }
 
 /// Part II's margin row for `constraint` against B's final set:

@@ -101,8 +101,10 @@ impl IntervalBound {
     }
 
     /// `growth_j(l)`: how much `rho(l | R_w(t))` can exceed `rho(l | R_w(t_j))` for
-    /// `t in [t_j, t_j + Delta]`. `l` is a state-space direction.
-    pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize) -> f64 {
+    /// `t in [t_j, t_j + Delta]`. `l` is a state-space direction. With `precise`, the
+    /// first-order term uses the rigorous per-step support as well as the externals (tighter,
+    /// `O(j n^2)` instead of `O(directions n^2)`).
+    pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize, precise: bool) -> f64 {
         let delta = self.delta;
         let mut total = delta * l.dot(&self.trim_rate).max(0.0);
         // power = A'^k l; coefficient = Delta^k / k!.
@@ -119,8 +121,11 @@ impl IntervalBound {
             coefficient = input_coefficient;
             // The first-order term ("speed times step") dominates: give it the best bound, the
             // rigorous per-step one included; the externals suffice for the higher orders.
-            let support =
-                if k == 0 { tube.outer_support(&power, j) } else { tube.external_support(&power, j) };
+            let support = if k == 0 && precise {
+                tube.outer_support(&power, j)
+            } else {
+                tube.external_support(&power, j)
+            };
             total += coefficient * support.max(0.0);
         }
         let scaled_l = l.component_mul(&self.scale).norm();

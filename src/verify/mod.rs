@@ -7,8 +7,9 @@
 //! `margin_j = -rho_up(-l | R_second(t_j)) - rho_up(l | R_first(t_j)) - d >= 0`,
 //!
 //! where `rho_up` are upper bounds on the world support functions: the least of the external
-//! supports and the rigorous per-step bound (DESIGN.md §2). For the interval after `t_j` it
-//! subtracts the sound growth bound of [`interval`] for both aircraft along the same `l`:
+//! supports, and where those do not suffice also the rigorous per-step bound (DESIGN.md §2).
+//! For the interval after `t_j` it subtracts the sound growth bound of [`interval`] for both
+//! aircraft along the same `l`:
 //!
 //! `interval_margin_j = margin_j - growth_first_j(l) - growth_second_j(-l) >= 0`.
 //!
@@ -65,12 +66,17 @@ impl<'a> WorldTube<'a> {
         )
     }
 
-    /// The interval bound's `growth_k` along position direction `l_pos` (0 at the last sample).
+    /// The interval bound's `growth_k` along position direction `l_pos` (0 at the last sample),
+    /// its tightest form.
     pub fn growth(&self, l_pos: &Vector, k: usize) -> f64 {
+        self.growth_with(l_pos, k, true)
+    }
+
+    fn growth_with(&self, l_pos: &Vector, k: usize, precise: bool) -> f64 {
         if k + 1 >= self.tube.sample_count() {
             return 0.0;
         }
-        self.bound.growth(self.tube, &self.embed(l_pos), k)
+        self.bound.growth(self.tube, &self.embed(l_pos), k, precise)
     }
 
     fn trim_support(&self, l: &Vector, k: usize) -> f64 {
@@ -160,9 +166,17 @@ pub fn certify_pair(
     for k in 0..samples {
         let mut guesses: Vec<Vector> = previous.iter().cloned().collect();
         guesses.extend(hints.iter().filter(|h| h.sample == k).map(|h| h.direction.clone()));
-        let (l, margin) = best_direction(first, second, separation, k, &guesses)?;
+        // Cheap bounds first; the rigorous per-step ones (O(k n^2) each) only where the cheap
+        // ones do not already prove the sample and its interval.
+        let (l, mut margin) = best_direction(first, second, separation, k, &guesses)?;
+        let growth = |precise| first.growth_with(&l, k, precise) + second.growth_with(&(-&l), k, precise);
+        let mut interval = margin - growth(false);
+        if interval < 0.0 || margin < 0.0 {
+            margin = margin.max(rigorous_margin(first, second, separation, k, &l));
+            interval = margin - growth(true);
+        }
         if k + 1 < samples {
-            interval_margins.push(margin - first.growth(&l, k) - second.growth(&(-&l), k));
+            interval_margins.push(interval);
         }
         sample_margins.push(margin);
         directions.extend_from_slice(l.as_slice());
@@ -206,8 +220,8 @@ fn summarise(
     }
 }
 
-/// The direction with the best margin found at sample `k`, and that margin (from the best
-/// upper bounds). Candidates: the guesses (the previous sample's direction, hints), the centre
+/// The direction with the best margin found at sample `k`, and that margin (from the external
+/// ellipsoids). Candidates: the guesses (the previous sample's direction, hints), the centre
 /// offset, the normal of the tightest projected externals; then a short local search.
 fn best_direction(
     first: &WorldTube<'_>,
@@ -247,9 +261,18 @@ fn best_direction(
     if best_value < 0.0 {
         (best, best_value) = local_search(best, best_value, &cheap);
     }
-    // The cheap value is already an upper-bound margin; the rigorous bound may only raise it.
-    let rigorous = -second.outer_support(&(-&best), k) - first.outer_support(&best, k) - separation;
-    Ok((best.clone(), best_value.max(rigorous)))
+    Ok((best, best_value))
+}
+
+/// The margin along `l` from the best upper bounds (externals and the rigorous per-step bound).
+fn rigorous_margin(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    separation: f64,
+    k: usize,
+    l: &Vector,
+) -> f64 {
+    -second.outer_support(&(-l), k) - first.outer_support(l, k) - separation
 }
 
 /// The normal of the separating hyperplane of the two externals that reach least far towards
