@@ -164,8 +164,9 @@ pub fn add_log_det(program: &mut ConicProgram, shape: &ShapeVariable) -> Affine 
 /// - scaled initial set: `r * int |g|`;
 /// - matrix norm: `s * int |g|` with `s I - Q ⪰ 0` (so `s >= |Q|_2` for `Q ⪰ 0`), one PSD cone
 ///   of size `m`;
-/// - exact support: `sum_k t_k + step_remainder` with `t_k >= sqrt(h) |Q R_k|_F` (`R_k` the
-///   cleaned root of `G_k`), one second-order cone of size `m^2 + 1` per step.
+/// - exact support: `sum_k t_k + step_remainder` with `t_k >= sqrt(h) |Q R_k|_F` (`R_k` a
+///   cleaned thin factor of `G_k`), one second-order cone of size `m rank(R_k) + 1` per step
+///   (or merged run of steps).
 pub fn add_support_bound(
     program: &mut ConicProgram,
     method: SynthesisMethod,
@@ -191,10 +192,11 @@ pub fn add_support_bound(
             let t_first = program.add_variables(data.step_roots.len());
             let root_h = data.h.sqrt();
             for (k, root) in data.step_roots.iter().enumerate() {
-                let mut rows = Vec::with_capacity(m * m + 1);
+                let mut rows = Vec::with_capacity(m * root.ncols() + 1);
                 rows.push(Affine::term(t_first + k, 1.0));
-                // (Q R_k)_ab = sum_c Q_ac (R_k)_cb, scaled by sqrt(h).
-                for b in 0..m {
+                // (Q R_k)_ab = sum_c Q_ac (R_k)_cb, scaled by sqrt(h); the zero columns of a thin
+                // factor add nothing.
+                for b in (0..root.ncols()).filter(|&b| root.column(b).iter().any(|&x| x != 0.0)) {
                     for a in 0..m {
                         let mut e = Affine::default();
                         for c in 0..m {
@@ -206,7 +208,7 @@ pub fn add_support_bound(
                         rows.push(e);
                     }
                 }
-                program.add_block("exact support: t_k >= sqrt(h) |Q G_k^(1/2)|_F", Cone::SecondOrder, rows);
+                program.add_block("exact support: t_k >= sqrt(h) |Q R_k|_F", Cone::SecondOrder, rows);
             }
             // The remainder of the cleaned roots is sound because the containment keeps |Q|_2 <= 1.
             (0..data.step_roots.len()).fold(Affine::constant(data.step_remainder), |sum, k| {

@@ -33,8 +33,9 @@ pub struct SupportData {
     /// A rigorous upper bound on `int_0^tau |g(s)| ds` (quadrature value plus its error
     /// estimate, or the per-step Cauchy–Schwarz bound if smaller).
     pub abs_integral: f64,
-    /// `G_k^{1/2}` for each step `k` of length `h` (`m x m`, symmetric), cleaned of rounding
-    /// noise: eigenvalues below [`ROOT_EIGEN_REL`] of the largest and entries below
+    /// For each step `k` of length `h`, a thin factor `R_k` of `G_k` (`R_k R_k' = G_k`, `m x m`
+    /// with the columns beyond the rank zero, so `|Q R_k|_F = |Q G_k^{1/2}|_F`), cleaned of
+    /// rounding noise: eigenvalues below [`ROOT_EIGEN_REL`] of the largest and entries below
     /// [`ROOT_ENTRY_REL`] of the largest are dropped (noise of `1e-30` beside `1` ruins the
     /// solver's equilibration). What is dropped is kept, soundly, in `step_remainder`.
     pub step_roots: Vec<Mat>,
@@ -54,9 +55,9 @@ impl SupportData {
     }
 
     /// The same bound with fewer second-order cones: runs of consecutive steps are merged into
-    /// one root, `sqrt(h) sum_{i in run} |Q R_i|_F <= sqrt(b h) |Q (sum_i R_i^2)^{1/2}|_F`
+    /// one factor, `sqrt(h) sum_{i in run} |Q R_i|_F <= sqrt(b h) |Q (sum_i R_i R_i')^{1/2}|_F`
     /// (Cauchy–Schwarz over the `b` steps of the run, so the bound stays sound), stored as
-    /// `sqrt(b) (sum_i R_i^2)^{1/2}` so that the bound keeps its form. A run grows while the
+    /// `sqrt(b)` times a thin factor of `sum_i R_i R_i'` so that the bound keeps its form. A run grows while the
     /// merged bound at `Q = I` exceeds the sum of its steps' by at most `tolerance` (relative)
     /// and it has at most `max_steps` steps.
     pub fn merged(&self, tolerance: f64, max_steps: usize) -> Result<SupportData> {
@@ -64,11 +65,11 @@ impl SupportData {
         let mut remainder = self.step_remainder;
         let mut i = 0;
         while i < self.step_roots.len() {
-            let mut gram = &self.step_roots[i] * &self.step_roots[i];
+            let mut gram = &self.step_roots[i] * self.step_roots[i].transpose();
             let mut separate = self.step_roots[i].norm();
             let mut end = i + 1;
             while end < self.step_roots.len() && end - i < max_steps.max(1) {
-                let next = &gram + &self.step_roots[end] * &self.step_roots[end];
+                let next = &gram + &self.step_roots[end] * self.step_roots[end].transpose();
                 let next_separate = separate + self.step_roots[end].norm();
                 let merged = (((end + 1 - i) as f64) * next.trace().max(0.0)).sqrt();
                 if merged > (1.0 + tolerance) * next_separate {
@@ -76,7 +77,7 @@ impl SupportData {
                 }
                 (gram, separate, end) = (next, next_separate, end + 1);
             }
-            let (root, dropped) = clean_root(&gram)?;
+            let (root, dropped) = clean_factor(&gram)?;
             let b = (end - i) as f64;
             roots.push(root * b.sqrt());
             remainder += (b * self.h).sqrt() * dropped;
@@ -152,7 +153,7 @@ fn step_gram_roots(a: &Mat, c: &Mat, l: &Vector, h: f64, steps: usize) -> Result
     let mut by_age = Vec::with_capacity(steps);
     let mut dropped = 0.0;
     for _ in 0..steps {
-        let (root, remainder) = clean_root(&(c * &v * c.transpose()))?;
+        let (root, remainder) = clean_factor(&(c * &v * c.transpose()))?;
         by_age.push(root);
         dropped += remainder;
         v = phi.transpose() * &v * &phi;
@@ -161,33 +162,38 @@ fn step_gram_roots(a: &Mat, c: &Mat, l: &Vector, h: f64, steps: usize) -> Result
     Ok((by_age, dropped))
 }
 
-/// `G^{1/2}` without its rounding noise, and a bound on the Frobenius norm of what was dropped:
-/// `|G^{1/2} - R|_F <= sqrt(sum of dropped eigenvalues) + |dropped entries|_F`.
-fn clean_root(g: &Mat) -> Result<(Mat, f64)> {
+/// A thin factor `F` of `G` (`F F' = G` up to what is dropped; column `i` is
+/// `sqrt(lambda_i) u_i`, largest first, the columns beyond the kept rank zero) without rounding
+/// noise, and a bound on what was dropped: for `|Q|_2 <= 1`,
+/// `|Q G^{1/2}|_F <= |Q F|_F + sqrt(sum of dropped eigenvalues) + |dropped entries|_F`.
+/// A thin factor makes the second-order cone of a rank-`r` step `m r + 1` long instead of
+/// `m^2 + 1`.
+fn clean_factor(g: &Mat) -> Result<(Mat, f64)> {
     let eig = sym_eigen(g)?;
     let largest = eig.eigenvalues.iter().fold(0.0_f64, |a, &x| a.max(x));
-    let mut kept = Mat::zeros(g.nrows(), g.ncols());
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let mut factor = Mat::zeros(g.nrows(), g.ncols());
     let mut dropped_eigen = 0.0;
-    for (i, &lambda) in eig.eigenvalues.iter().enumerate() {
+    let mut column = 0;
+    for i in order {
+        let lambda = eig.eigenvalues[i];
         if lambda > ROOT_EIGEN_REL * largest {
-            let u = eig.eigenvectors.column(i);
-            kept += lambda.sqrt() * u * u.transpose();
+            factor.set_column(column, &(eig.eigenvectors.column(i) * lambda.sqrt()));
+            column += 1;
         } else {
             dropped_eigen += lambda.max(0.0);
         }
     }
-    let biggest = kept.iter().fold(0.0_f64, |a, &x| a.max(x.abs()));
+    let biggest = factor.iter().fold(0.0_f64, |a, &x| a.max(x.abs()));
     let mut dropped_entries = 0.0;
-    for x in kept.iter_mut() {
+    for x in factor.iter_mut() {
         if x.abs() < ROOT_ENTRY_REL * biggest {
             dropped_entries += *x * *x;
             *x = 0.0;
         }
     }
-    // Drop asymmetric rounding too: the root is symmetric.
-    let root = (&kept + kept.transpose()) * 0.5;
-    let asymmetry = (&kept - &root).norm();
-    Ok((root, dropped_eigen.sqrt() + dropped_entries.sqrt() + asymmetry))
+    Ok((factor, dropped_eigen.sqrt() + dropped_entries.sqrt()))
 }
 
 /// `int_0^tau |P^{1/2} B' Phi(s)' l| ds` by the exact-support quadrature (value plus error).

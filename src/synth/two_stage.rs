@@ -53,7 +53,7 @@ pub const MARGIN_SLACK: f64 = 1e-7;
 
 /// Merging of steps for the exact-support cones ([`SupportData::merged`]): at most this much
 /// looser at `Q = I`, and at most [`MAX_MERGED_STEPS`] steps per cone.
-pub const MERGE_TOLERANCE: f64 = 1e-3;
+pub const MERGE_TOLERANCE: f64 = 3e-3;
 /// See [`MERGE_TOLERANCE`].
 pub const MAX_MERGED_STEPS: usize = 16;
 
