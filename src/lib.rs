@@ -20,5 +20,7 @@ pub mod scenario;
 pub mod solve;
 pub mod synth;
 pub mod verify;
+#[cfg(target_arch = "wasm32")]
+pub mod wasm;
 
 pub use error::{Error, ErrorCode, Result};

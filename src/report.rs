@@ -168,7 +168,8 @@ pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
     })
 }
 
-fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
+/// One aircraft's tube as flat arrays in world coordinates (see [`LAYOUT`]).
+pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
     let centers = tube
         .centers
         .iter()

@@ -166,6 +166,10 @@ pub struct SolveRun {
     pub report: SolveReport,
     /// The stages of the reported attempt.
     pub stages: Vec<StageRecord>,
+    /// The tubes of the original control sets.
+    pub initial_tubes: Vec<ReachTube>,
+    /// The aircraft with their synthesised control sets and their tubes, if Part II solved.
+    pub final_tubes: Option<(Vec<PreparedAircraft>, Vec<ReachTube>)>,
 }
 
 /// Tubes of every aircraft.
@@ -371,6 +375,7 @@ fn not_run(aircraft: &PreparedAircraft) -> StageOutcome {
 struct Round {
     synthesis: Synthesis,
     certificate: Option<Certificate>,
+    tubes: Option<Vec<ReachTube>>,
     rounds: usize,
 }
 
@@ -383,7 +388,7 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
         rounds += 1;
         let synthesis = planner.synthesise(k)?;
         let Some(finals) = &synthesis.finals else {
-            return Ok(Round { synthesis, certificate: None, rounds });
+            return Ok(Round { synthesis, certificate: None, tubes: None, rounds });
         };
         let tubes = compute_tubes(prepared, finals)?;
         let certificate = certify(finals, &tubes, separation, &planner.hints())?;
@@ -392,14 +397,14 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
         let raised =
             planner.constraints.iter().zip(&before).any(|(c, b)| c.allowance > *b * (1.0 + 1e-9) + 1e-12);
         if certificate.certified || rounds >= MAX_ROUNDS {
-            return Ok(Round { synthesis, certificate: Some(certificate), rounds });
+            return Ok(Round { synthesis, certificate: Some(certificate), tubes: Some(tubes), rounds });
         }
         let added = match certificate.pairs.first() {
             Some(pair) => planner.add_failures(pair)?,
             None => 0,
         };
         if added == 0 && !raised {
-            return Ok(Round { synthesis, certificate: Some(certificate), rounds });
+            return Ok(Round { synthesis, certificate: Some(certificate), tubes: Some(tubes), rounds });
         }
     }
 }
@@ -445,7 +450,7 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
             Ok(ParetoPoint { k, part_one: s.part_one, part_two: s.part_two })
         })
         .collect::<Result<Vec<_>>>()?;
-    let Some(Round { synthesis, certificate: final_certificate, .. }) = last else {
+    let Some(Round { synthesis, certificate: final_certificate, tubes: last_tubes, .. }) = last else {
         return Err(Error::new(ErrorCode::Numerical, "the k schedule ran no attempt"));
     };
     let outcome = outcome_of(&synthesis, final_certificate.as_ref());
@@ -468,7 +473,8 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
         final_certificate,
         pareto,
     };
-    Ok(SolveRun { report, stages: synthesis.records })
+    let final_tubes = synthesis.finals.clone().zip(last_tubes);
+    Ok(SolveRun { report, stages: synthesis.records, initial_tubes: tubes, final_tubes })
 }
 
 fn min_margin(c: &Certificate) -> f64 {

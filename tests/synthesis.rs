@@ -7,67 +7,20 @@
 
 mod common;
 
-use common::{Mat, Vector};
-use reachguard::ellipsoid::Ellipsoid;
-use reachguard::scenario::{parse_scenario, prepare, PreparedScenario, SynthesisMethod};
+use reachguard::scenario::{parse_scenario, prepare, SynthesisMethod};
 use reachguard::solve::{solve, SolveOutcome, SolveRun};
 use reachguard::synth::stage::StageProblem;
 use reachguard::synth::SolveStatus;
 use reachguard::ErrorCode;
 
-fn ellipsoid(set: &reachguard::report::SetReport) -> Ellipsoid {
-    let n = set.center.len();
-    let shape = Mat::from_fn(n, n, |i, j| set.shape[i][j]);
-    Ellipsoid::new(Vector::from_column_slice(&set.center), shape).unwrap()
-}
-
-fn solved(name: &str, method: SynthesisMethod) -> (PreparedScenario, SolveRun) {
-    let mut prepared = common::scenario(name);
-    prepared.scenario.synthesis.method = method;
-    let run = solve(&prepared).unwrap();
-    (prepared, run)
-}
-
-fn check_paper_scenario(name: &str) {
-    let (_, run) = solved(name, SynthesisMethod::ExactSupport);
-    let r = &run.report;
-    eprintln!(
-        "{name}: initial least margin {:.4} m; outcome {:?} after {} attempt(s), {} constraint(s)",
-        r.initial.pairs[0].min_margin,
-        r.outcome,
-        r.attempts.len(),
-        r.constraints.len()
-    );
-    assert!(!r.initial.certified, "{name}: the initial tubes must not be certified");
-    assert!(r.initial.pairs[0].failed_samples > 0);
-    assert_eq!(r.outcome, SolveOutcome::Certified, "{name}");
-    assert!(r.certified);
-    let certificate = r.final_certificate.as_ref().unwrap();
-    assert!(certificate.certified && certificate.pairs.iter().all(|p| p.min_margin >= 0.0));
-    // Every sample and every interval has a non-negative margin.
-    let pair = &certificate.pairs[0];
-    assert_eq!(pair.sample_margins.len(), 1 + common::scenario(name).grid.samples);
-    assert!(pair.sample_margins.iter().chain(&pair.interval_margins).all(|&m| m >= 0.0));
-    assert_eq!(r.control_sets.len(), 2);
-    for set in &r.control_sets {
-        let (original, synthesised) = (ellipsoid(&set.original), ellipsoid(&set.synthesised));
-        assert!(
-            original.contains_ellipsoid(&synthesised, 1e-7).unwrap(),
-            "{name}: the synthesised set of {} leaves its original set",
-            set.name
-        );
-        assert!(set.log_volume_ratio <= 1e-9 && set.log_volume_ratio.is_finite(), "{}", set.log_volume_ratio);
-    }
-}
-
 #[test]
 fn quadrotor_pair_is_certified_after_exact_support_synthesis() {
-    check_paper_scenario("quadrotor-pair");
+    common::synthesis::check_paper_scenario("quadrotor-pair");
 }
 
 #[test]
 fn fixedwing_pair_is_certified_after_exact_support_synthesis() {
-    check_paper_scenario("fixedwing-pair");
+    common::synthesis::check_paper_scenario("fixedwing-pair");
 }
 
 /// `maximise log det Q` subject to every margin row of `stage` at least `required` (Part II as
@@ -88,7 +41,7 @@ fn largest_set(stage: &StageProblem, method: SynthesisMethod, required: f64) -> 
 #[test]
 fn exact_support_keeps_larger_sets_than_matrix_norm_on_the_same_programs() {
     for name in ["quadrotor-pair", "fixedwing-pair"] {
-        let (_, run) = solved(name, SynthesisMethod::ExactSupport);
+        let (_, run) = common::synthesis::solved(name, SynthesisMethod::ExactSupport);
         for record in &run.stages {
             let required = if record.stage == "partI" { record.outcome.margin.max(0.0) * 0.999 } else { 0.0 };
             let exact = largest_set(&record.problem, SynthesisMethod::ExactSupport, required);
@@ -110,7 +63,7 @@ fn exact_support_keeps_larger_sets_than_matrix_norm_on_the_same_programs() {
 fn every_method_ends_with_a_status_and_a_certificate_only_when_true() {
     for name in ["quadrotor-pair", "fixedwing-pair"] {
         for method in [SynthesisMethod::ScaledInitialSet, SynthesisMethod::MatrixNorm] {
-            let (_, run) = solved(name, method);
+            let (_, run) = common::synthesis::solved(name, method);
             let r = &run.report;
             eprintln!("{name} {method:?}: {:?}", r.outcome);
             assert_eq!(r.certified, r.outcome == SolveOutcome::Certified);

@@ -11,17 +11,28 @@ use reachguard::scenario::{parse_scenario, prepare, PreparedScenario};
 pub type Mat = DMatrix<f64>;
 pub type Vector = DVector<f64>;
 
+pub mod synthesis;
+pub mod tightness;
+pub mod verifier;
+
+/// The text of a shipped scenario (compiled in, so the same tests run on wasm without a file
+/// system).
+pub fn scenario_text(name: &str) -> &'static str {
+    match name {
+        "quadrotor-pair" => include_str!("../../scenarios/quadrotor-pair.json"),
+        "fixedwing-pair" => include_str!("../../scenarios/fixedwing-pair.json"),
+        _ => panic!("no shipped scenario {name}"),
+    }
+}
+
 /// A shipped scenario, parsed and prepared.
 pub fn scenario(name: &str) -> PreparedScenario {
-    let path = format!("{}/scenarios/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap();
-    prepare(&parse_scenario(&text).unwrap()).unwrap()
+    prepare(&parse_scenario(scenario_text(name)).unwrap()).unwrap()
 }
 
 /// The same scenario with a different grid.
 pub fn scenario_with_grid(name: &str, samples: usize, substeps: usize) -> PreparedScenario {
-    let path = format!("{}/scenarios/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    let mut s = parse_scenario(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut s = parse_scenario(scenario_text(name)).unwrap();
     s.samples = samples;
     s.substeps = substeps;
     prepare(&s).unwrap()

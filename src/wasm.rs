@@ -1,0 +1,204 @@
+//! The JS API: thin translators between JavaScript values and the core (`wasm-bindgen`).
+//!
+//! Scenarios come in as a JS object or a JSON string; results go out as plain JS objects (no
+//! wasm-owned handles to free), with every bulk array as a `Float64Array` whose layout the
+//! TypeScript declarations below document. Malformed input throws a JS `Error` carrying `code`,
+//! `message` and `path`, made in one place ([`into_error`]); solver outcomes are data.
+
+use js_sys::{Array, Float64Array, Object, Reflect};
+use serde::Serialize;
+use wasm_bindgen::prelude::*;
+
+use crate::error::{Error, ErrorCode};
+use crate::report::{aircraft_reach, reach_report, AircraftReach};
+use crate::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
+use crate::solve::solve as solve_core;
+
+#[wasm_bindgen(typescript_custom_section)]
+const TYPES: &'static str = include_str!("wasm_types.d.ts");
+
+/// The one conversion of an engine error into a thrown JS value: an `Error` with `code`,
+/// `message` and `path` properties.
+fn into_error(e: Error) -> JsValue {
+    let error = js_sys::Error::new(&e.message);
+    // Setting a property on a fresh Error cannot fail.
+    let _ = Reflect::set(&error, &"code".into(), &e.code.as_str().into());
+    let _ = Reflect::set(&error, &"path".into(), &e.path.as_str().into());
+    error.into()
+}
+
+fn internal(message: impl std::fmt::Display) -> Error {
+    Error::new(ErrorCode::Numerical, format!("cannot build the result: {message}"))
+}
+
+/// A scenario from a JSON string or a JS object; errors name the field.
+fn scenario_from(value: JsValue) -> Result<Scenario, Error> {
+    if let Some(text) = value.as_string() {
+        return parse_scenario(&text);
+    }
+    if !value.is_object() {
+        return Err(Error::new(ErrorCode::MalformedJson, "a scenario is a JSON string or an object"));
+    }
+    let deserializer = serde_wasm_bindgen::Deserializer::from(value);
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        Error::new(ErrorCode::InvalidField, e.into_inner().to_string()).at(&path)
+    })
+}
+
+fn prepared_from(value: JsValue) -> Result<PreparedScenario, Error> {
+    prepare(&scenario_from(value)?)
+}
+
+fn to_js<T: Serialize>(value: &T) -> Result<JsValue, Error> {
+    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(internal)
+}
+
+fn set(target: &JsValue, key: &str, value: &JsValue) -> Result<(), Error> {
+    Reflect::set(target, &key.into(), value).map(|_| ()).map_err(|_| internal(format!("cannot set {key}")))
+}
+
+fn get(target: &JsValue, key: &str) -> Result<JsValue, Error> {
+    Reflect::get(target, &key.into()).map_err(|_| internal(format!("cannot read {key}")))
+}
+
+/// The bulk arrays of one aircraft's tube, moved out before serialising the rest.
+struct TubeArrays([Vec<f64>; 4]);
+
+impl TubeArrays {
+    const KEYS: [&'static str; 4] = ["centers", "goodCurves", "external", "internal"];
+
+    fn take(a: &mut AircraftReach) -> Self {
+        TubeArrays([
+            std::mem::take(&mut a.centers),
+            std::mem::take(&mut a.good_curves),
+            std::mem::take(&mut a.external),
+            std::mem::take(&mut a.internal),
+        ])
+    }
+
+    fn attach(&self, target: &JsValue) -> Result<(), Error> {
+        for (key, values) in Self::KEYS.iter().zip(&self.0) {
+            set(target, key, &Float64Array::from(values.as_slice()).into())?;
+        }
+        Ok(())
+    }
+}
+
+/// Aircraft tubes as a JS array, bulk numbers as `Float64Array`s.
+fn tubes_to_js(mut aircraft: Vec<AircraftReach>) -> Result<JsValue, Error> {
+    let arrays: Vec<TubeArrays> = aircraft.iter_mut().map(TubeArrays::take).collect();
+    let js = to_js(&aircraft)?;
+    let list = Array::from(&js);
+    for (i, a) in arrays.iter().enumerate() {
+        a.attach(&list.get(i as u32))?;
+    }
+    Ok(js)
+}
+
+/// Replaces the per-sample arrays of every certificate pair by `Float64Array`s.
+fn certificate_arrays_to_js(
+    certificate: &JsValue,
+    pairs: &[crate::verify::PairCertificate],
+) -> Result<(), Error> {
+    if certificate.is_null() || certificate.is_undefined() {
+        return Ok(());
+    }
+    let list = Array::from(&get(certificate, "pairs")?);
+    for (i, pair) in pairs.iter().enumerate() {
+        let target = list.get(i as u32);
+        set(&target, "sampleMargins", &Float64Array::from(pair.sample_margins.as_slice()).into())?;
+        set(&target, "intervalMargins", &Float64Array::from(pair.interval_margins.as_slice()).into())?;
+        set(&target, "directions", &Float64Array::from(pair.directions.as_slice()).into())?;
+    }
+    Ok(())
+}
+
+/// The engine's name and version, e.g. `"reachguard 0.1.0"`.
+#[wasm_bindgen]
+pub fn version() -> String {
+    format!("reachguard {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The JSON Schema of a scenario, as an object.
+#[wasm_bindgen(unchecked_return_type = "object")]
+pub fn schema() -> Result<JsValue, JsValue> {
+    js_sys::JSON::parse(&schema_json()).map_err(|_| into_error(internal("the schema is not JSON")))
+}
+
+/// Validates a scenario (object or JSON string): `{ valid: true }`, or throws.
+#[wasm_bindgen(unchecked_return_type = "{ valid: true }")]
+pub fn validate(
+    #[wasm_bindgen(unchecked_param_type = "Scenario | string")] scenario: JsValue,
+) -> Result<JsValue, JsValue> {
+    prepared_from(scenario).map_err(into_error)?;
+    let result = Object::new();
+    set(&result, "valid", &JsValue::TRUE).map_err(into_error)?;
+    Ok(result.into())
+}
+
+/// Reach tubes of every aircraft and the closest-approach checks (`ReachResult`).
+#[wasm_bindgen(unchecked_return_type = "ReachResult")]
+pub fn reach(
+    #[wasm_bindgen(unchecked_param_type = "Scenario | string")] scenario: JsValue,
+) -> Result<JsValue, JsValue> {
+    reach_js(scenario).map_err(into_error)
+}
+
+fn reach_js(scenario: JsValue) -> Result<JsValue, Error> {
+    let mut report = reach_report(&prepared_from(scenario)?)?;
+    let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft))?;
+    let js = to_js(&report)?;
+    set(&js, "aircraft", &aircraft)?;
+    Ok(js)
+}
+
+/// The whole synthesis pipeline (`SolveResult`). With `options.tubes`, the result also holds the
+/// initial and final tubes (`tubes.initial`, `tubes.final`, in the layout of `reach`).
+#[wasm_bindgen(unchecked_return_type = "SolveResult")]
+pub fn solve(
+    #[wasm_bindgen(unchecked_param_type = "Scenario | string")] scenario: JsValue,
+    #[wasm_bindgen(unchecked_param_type = "SolveOptions | undefined")] options: JsValue,
+) -> Result<JsValue, JsValue> {
+    solve_js(scenario, options).map_err(into_error)
+}
+
+fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
+    let with_tubes = options.is_object() && get(&options, "tubes")?.is_truthy();
+    let prepared = prepared_from(scenario)?;
+    let run = solve_core(&prepared)?;
+    let js = to_js(&run.report)?;
+    certificate_arrays_to_js(&get(&js, "initial")?, &run.report.initial.pairs)?;
+    if let Some(c) = &run.report.final_certificate {
+        certificate_arrays_to_js(&get(&js, "finalCertificate")?, &c.pairs)?;
+    }
+    if with_tubes {
+        let times = prepared.grid.times();
+        let initial =
+            prepared.aircraft.iter().zip(&run.initial_tubes).map(|(a, t)| aircraft_reach(a, t, &times));
+        let tubes = Object::new();
+        set(&tubes, "initial", &tubes_to_js(initial.collect())?)?;
+        let finals = match &run.final_tubes {
+            Some((aircraft, tubes)) => {
+                tubes_to_js(aircraft.iter().zip(tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect())?
+            }
+            None => JsValue::NULL,
+        };
+        set(&tubes, "final", &finals)?;
+        set(&tubes, "times", &Float64Array::from(times.as_slice()).into())?;
+        set(&js, "tubes", &tubes)?;
+    }
+    Ok(js)
+}
+
+/// Test hook: panics inside the module, so tests can show that the module stays usable after a
+/// trap. Not part of the API.
+#[doc(hidden)]
+#[wasm_bindgen(js_name = "__panicForTests")]
+pub fn panic_for_tests() {
+    #[allow(clippy::panic)]
+    {
+        panic!("deliberate panic for the robustness test");
+    }
+}
