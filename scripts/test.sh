@@ -1,16 +1,23 @@
 #!/usr/bin/env bash
 # Every test of the project, in the order CI runs them. Numerical tests run optimised.
+# Installs the wasm and npm tools first if they are missing (scripts/install-tools.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bash scripts/install-tools.sh
+export PATH="$PWD/tools/node_modules/.bin:$HOME/.cargo/bin:$PATH"
 echo "== cargo fmt --check"
 cargo fmt --all --check
-echo "== cargo clippy --all-targets -- -D warnings"
+echo "== cargo clippy --all-targets -- -D warnings (native, and the wasm32 API and tests)"
 cargo clippy --release --workspace --all-targets -- -D warnings
-echo "== cargo build --target wasm32-unknown-unknown --release"
-cargo build --release --lib --target wasm32-unknown-unknown
+cargo clippy --release --target wasm32-unknown-unknown --lib --test wasm -- -D warnings
 echo "== cargo test --release"
 cargo test --release --workspace
+echo "== wasm-pack test --node (the core's tests on wasm32, shared bodies)"
+wasm-pack test --node --release -- --test wasm
+echo "== the npm package: build, pack, install, use (node --test tests/js)"
+bash scripts/build-package.sh
+cargo build --release --bin reachguard
+node --test tests/js/
 echo "== Python cross-check of the synthesis (cvxpy + Clarabel, venv in .venv)"
 bash scripts/python-env.sh
-cargo build --release --bin reachguard
 REACHGUARD_BIN="$PWD/target/release/reachguard" .venv/bin/python -m pytest python/tests -q

@@ -126,9 +126,85 @@ pub fn norm(v: &Vector) -> f64 {
     v.norm()
 }
 
+/// Sweeps of [`pseudo_inverse`]'s Jacobi iteration before it gives up (it converges
+/// quadratically; 10x10 matrices need about 6).
+const JACOBI_SWEEPS: usize = 60;
+
+/// Moore–Penrose pseudo-inverse of a square matrix, singular values below `cutoff_rel` times the
+/// largest dropped. By one-sided Jacobi rotations, which use only arithmetic and `sqrt` (both
+/// correctly rounded by IEEE 754): the result is the same bit for bit on every target, unlike
+/// an SVD built on `hypot` from the platform's libm.
+pub fn pseudo_inverse(m: &Mat, cutoff_rel: f64) -> Result<Mat> {
+    let n = m.ncols();
+    let mut u = m.clone();
+    let mut v = Mat::identity(n, n);
+    let mut converged = false;
+    for _ in 0..JACOBI_SWEEPS {
+        let mut rotated = false;
+        for i in 0..n {
+            for j in i + 1..n {
+                let (alpha, beta) = (u.column(i).norm_squared(), u.column(j).norm_squared());
+                let gamma = u.column(i).dot(&u.column(j));
+                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                rotate_columns(&mut u, i, j, c, s);
+                rotate_columns(&mut v, i, j, c, s);
+            }
+        }
+        if !rotated {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(Error::new(ErrorCode::Numerical, "the Jacobi SVD did not converge"));
+    }
+    let sigma: Vec<f64> = (0..n).map(|i| u.column(i).norm()).collect();
+    let largest = sigma.iter().fold(0.0_f64, |a, &x| a.max(x));
+    let mut pinv = Mat::zeros(n, m.nrows());
+    for (i, &s) in sigma.iter().enumerate() {
+        if s > cutoff_rel * largest && s > 0.0 {
+            // v_i u_i' / s with u_i = column_i / s.
+            pinv += v.column(i) * u.column(i).transpose() / (s * s);
+        }
+    }
+    Ok(pinv)
+}
+
+fn rotate_columns(m: &mut Mat, i: usize, j: usize, c: f64, s: f64) {
+    for r in 0..m.nrows() {
+        let (a, b) = (m[(r, i)], m[(r, j)]);
+        m[(r, i)] = c * a - s * b;
+        m[(r, j)] = s * a + c * b;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_jacobi_pseudo_inverse_matches_nalgebra() {
+        let mut rng = crate::reach::directions::SplitMix64(11);
+        for n in [1, 3, 6, 10] {
+            let m = Mat::from_fn(n, n, |_, _| rng.normal());
+            let mine = pseudo_inverse(&m, 1e-13).unwrap();
+            let theirs = m.clone().pseudo_inverse(1e-13).unwrap();
+            assert!((&mine - &theirs).norm() <= 1e-10 * theirs.norm(), "n = {n}");
+        }
+        // Rank one: the pseudo-inverse, not an inverse.
+        let u = Vector::from_vec(vec![1.0, 2.0, -1.0]);
+        let m = &u * u.transpose();
+        let p = pseudo_inverse(&m, 1e-12).unwrap();
+        assert!((&m * &p * &m - &m).norm() <= 1e-12 * m.norm());
+        assert!((&p * &m * &p - &p).norm() <= 1e-12 * p.norm());
+    }
 
     #[test]
     fn singular_shape_is_valid_and_indefinite_is_not() {

@@ -137,9 +137,9 @@ const LINEARISATION_STEP: f64 = 1e-3;
 /// Logistic function `1 / (1 + exp(-t))`, written so that no branch overflows.
 fn logistic(t: f64) -> f64 {
     if t >= 0.0 {
-        1.0 / (1.0 + (-t).exp())
+        1.0 / (1.0 + libm::exp(-t))
     } else {
-        let e = t.exp();
+        let e = libm::exp(t);
         e / (1.0 + e)
     }
 }
@@ -180,9 +180,9 @@ fn derivative_with_prop(
     let [_, _, vu, vw, q, theta] = *x;
     let va2 = vu * vu + vw * vw;
     let va = va2.sqrt();
-    let alpha = vw.atan2(vu);
-    let (sa, ca) = alpha.sin_cos();
-    let (st, ct) = theta.sin_cos();
+    let alpha = libm::atan2(vw, vu);
+    let (sa, ca) = (libm::sin(alpha), libm::cos(alpha));
+    let (st, ct) = (libm::sin(theta), libm::cos(theta));
 
     let sigma = stall_blend(p, alpha);
     let linear_lift = p.c_l0 + p.c_l_alpha * alpha;
@@ -238,7 +238,7 @@ pub struct Trim {
 
 /// The level-flight state `(0, 0, Va cos(alpha), Va sin(alpha), 0, alpha)`.
 fn level_state(airspeed: f64, alpha: f64) -> [f64; 6] {
-    [0.0, 0.0, airspeed * alpha.cos(), airspeed * alpha.sin(), 0.0, alpha]
+    [0.0, 0.0, airspeed * libm::cos(alpha), airspeed * libm::sin(alpha), 0.0, alpha]
 }
 
 /// Trim residual for unknowns `(alpha, delta_e, s)`, `s = delta_t^2`: `(u', w', q' Jy / (m c))`
@@ -402,7 +402,14 @@ pub fn level_trim(p: &AerosondeParams, airspeed: f64) -> Result<Trim> {
         )
         .at("airspeed"));
     }
-    Ok(Trim { alpha, theta: alpha, delta_e, delta_t, u: airspeed * alpha.cos(), w: airspeed * alpha.sin() })
+    Ok(Trim {
+        alpha,
+        theta: alpha,
+        delta_e,
+        delta_t,
+        u: airspeed * libm::cos(alpha),
+        w: airspeed * libm::sin(alpha),
+    })
 }
 
 /// Jacobians `(A, B)` of `f` at `(x, u)` by central differences with relative step `rel_step`,

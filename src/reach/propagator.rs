@@ -5,13 +5,12 @@
 //! step satisfies `E(F B p, F B P B' F') ⊆ S ⊆ E(F B p, h W)` (constant controls inside;
 //! Cauchy–Schwarz outside, `W` the one-step Gramian of `B P B'`).
 
-use nalgebra::SVD;
 
 use super::structured::Transition;
 use super::ReachProblem;
 use crate::dynamics::discretize::discretize;
 use crate::ellipsoid::minkowski::weight_floor;
-use crate::error::{Error, ErrorCode, Result};
+use crate::error::Result;
 use crate::linalg::{psd_sqrt, sqrt_quad_form, Mat, Vector};
 
 /// Relative cut-off of singular values of `Phi'` when stepping a good curve backwards in time.
@@ -96,10 +95,5 @@ impl Propagator {
 }
 
 fn pseudo_inverse(m: &Mat) -> Result<Mat> {
-    let svd = SVD::try_new(m.clone(), true, true, f64::EPSILON, 10_000)
-        .ok_or_else(|| Error::new(ErrorCode::Numerical, "SVD of the transition matrix did not converge"))?;
-    let largest = svd.singular_values.max();
-    svd.pseudo_inverse(PINV_CUTOFF * largest).map_err(|e| {
-        Error::new(ErrorCode::Numerical, format!("pseudo-inverse of the transition matrix: {e}"))
-    })
+    crate::linalg::pseudo_inverse(m, PINV_CUTOFF)
 }

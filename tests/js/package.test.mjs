@@ -1,0 +1,223 @@
+// The npm package as a user gets it (run by scripts/test.sh after scripts/build-package.sh):
+// `npm pack`, install the tarball into a fresh project, and from plain Node ESM call the engine
+// on both paper scenarios (the results must agree with the native build), use the CLI, compile
+// a TypeScript consumer with `tsc --strict`, throw a coded error for every error class, and
+// stay usable after a trap inside the module.
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { execFileSync, spawnSync } from "node:child_process";
+import { mkdtempSync, readFileSync, writeFileSync, rmSync, cpSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join, dirname } from "node:path";
+import { fileURLToPath, pathToFileURL } from "node:url";
+
+const repo = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+const nativeBin = join(repo, "target", "release", "reachguard");
+const tsc = join(repo, "tools", "node_modules", ".bin", "tsc");
+const scenarios = ["quadrotor-pair", "fixedwing-pair"];
+let project;
+let engine;
+
+before(() => {
+  project = mkdtempSync(join(tmpdir(), "reachguard-consumer-"));
+  const packed = JSON.parse(
+    execFileSync("npm", ["pack", "--json", "--pack-destination", project], { cwd: join(repo, "pkg") }).toString(),
+  );
+  writeFileSync(join(project, "package.json"), JSON.stringify({ name: "consumer", private: true, type: "module" }));
+  execFileSync("npm", ["install", "--no-audit", "--no-fund", "--offline", join(project, packed[0].filename)], {
+    cwd: project,
+    stdio: "pipe",
+  });
+  cpSync(join(repo, "scenarios"), join(project, "scenarios"), { recursive: true });
+});
+
+after(() => rmSync(project, { recursive: true, force: true }));
+
+async function load() {
+  engine ??= await import(pathToFileURL(join(project, "node_modules", "reachguard", "node.mjs")).href);
+  return engine;
+}
+
+function scenarioText(name) {
+  return readFileSync(join(repo, "scenarios", `${name}.json`), "utf8");
+}
+
+function native(command, name) {
+  return JSON.parse(execFileSync(nativeBin, [command, join(repo, "scenarios", `${name}.json`)], { maxBuffer: 1 << 30 }));
+}
+
+/** Largest |a - b| / max(|a|, |b|, 1e-300) over two number arrays, after a length check. */
+function worstRelative(a, b, label) {
+  assert.equal(a.length, b.length, `${label}: lengths differ`);
+  let worst = 0;
+  for (let i = 0; i < a.length; i++) {
+    const scale = Math.max(Math.abs(a[i]), Math.abs(b[i]));
+    if (scale > 0) worst = Math.max(worst, Math.abs(a[i] - b[i]) / scale);
+  }
+  return worst;
+}
+
+test("plain Node ESM import of the installed package: reach agrees with the native build to 1e-12", async () => {
+  const { reach } = await load();
+  for (const name of scenarios) {
+    const wasm = reach(JSON.parse(scenarioText(name)));
+    const ref = native("reach", name);
+    assert.deepEqual(wasm.times, ref.times);
+    let worst = 0;
+    for (const [i, a] of wasm.aircraft.entries()) {
+      for (const key of ["centers", "goodCurves", "external", "internal"]) {
+        assert.ok(a[key] instanceof Float64Array, `${key} is a Float64Array`);
+        worst = Math.max(worst, worstRelative(a[key], ref.aircraft[i][key], `${name} ${key}`));
+      }
+    }
+    console.log(`${name}: reach, largest relative difference wasm vs native ${worst.toExponential(2)}`);
+    assert.ok(worst <= 1e-12, `${name}: ${worst}`);
+  }
+});
+
+/** Largest |a - b| / max |b| over two number arrays (relative to the array's scale). */
+function worstScaled(a, b, label) {
+  assert.equal(a.length, b.length, `${label}: lengths differ`);
+  const scale = Math.max(...Array.from(b, Math.abs), 1e-300);
+  let worst = 0;
+  for (let i = 0; i < a.length; i++) worst = Math.max(worst, Math.abs(a[i] - b[i]) / scale);
+  return worst;
+}
+
+// The tubes are the same bit for bit (above). The conic solver's iterates are not: Clarabel
+// evaluates exp and log (exponential cones) with the platform's libm, glibc natively and Rust's
+// libm in wasm, and those differ in the last bits; the interior-point path amplifies that to the
+// accuracy the solver reached (the quadrotor's Part II ends `almost_solved`: 8e-5 in log det).
+// So the synthesis must agree in every decision, and its numbers to 1e-4 (control sets, log det)
+// and 1e-5 (certificate margins, relative to their scale).
+test("solve on both paper scenarios certifies and agrees with the native build", async () => {
+  const { solve } = await load();
+  for (const name of scenarios) {
+    const wasm = solve(scenarioText(name));
+    const ref = native("solve", name);
+    assert.equal(wasm.certified, true, `${name} certified`);
+    assert.equal(wasm.outcome, ref.outcome);
+    assert.deepEqual(
+      wasm.attempts.map((a) => [a.k, a.rounds, a.constraints, a.partOne.status, a.partTwo.status, a.certified]),
+      ref.attempts.map((a) => [a.k, a.rounds, a.constraints, a.partOne.status, a.partTwo.status, a.certified]),
+    );
+    assert.ok(wasm.finalCertificate.pairs[0].sampleMargins instanceof Float64Array);
+    let worst = 0;
+    for (const [i, set] of wasm.controlSets.entries()) {
+      assert.equal(set.name, ref.controlSets[i].name);
+      const theirs = ref.controlSets[i].synthesised;
+      worst = Math.max(worst, worstScaled(set.synthesised.center, theirs.center, "centre"));
+      worst = Math.max(worst, worstScaled(set.synthesised.shape.flat(), theirs.shape.flat(), "shape"));
+      worst = Math.max(worst, Math.abs(set.logVolumeRatio - ref.controlSets[i].logVolumeRatio));
+    }
+    const margins = worstScaled(
+      wasm.finalCertificate.pairs[0].sampleMargins,
+      ref.finalCertificate.pairs[0].sampleMargins,
+      "margins",
+    );
+    console.log(`${name}: solve, control sets within ${worst.toExponential(2)}, margins within ${margins.toExponential(2)} of native`);
+    assert.ok(worst <= 1e-4 && margins <= 1e-5, `${name}: ${worst} ${margins}`);
+  }
+});
+
+test("the CLI prints JSON and exits 2 with a JSON error on a bad file", () => {
+  const cli = join(project, "node_modules", ".bin", "reachguard");
+  const ok = spawnSync(cli, ["validate", join(project, "scenarios", "fixedwing-pair.json")]);
+  assert.equal(ok.status, 0, ok.stderr.toString());
+  assert.deepEqual(JSON.parse(ok.stdout), { valid: true });
+  const reached = spawnSync(cli, ["reach", join(project, "scenarios", "fixedwing-pair.json")], { maxBuffer: 1 << 30 });
+  assert.equal(reached.status, 0);
+  assert.ok(Array.isArray(JSON.parse(reached.stdout).aircraft[0].external));
+  writeFileSync(join(project, "bad.json"), '{"horizon": 5, "samples": ');
+  const bad = spawnSync(cli, ["solve", join(project, "bad.json")]);
+  assert.equal(bad.status, 2);
+  const err = JSON.parse(bad.stderr);
+  assert.equal(err.code, "malformed_json");
+  assert.equal(typeof err.message, "string");
+  const missing = spawnSync(cli, ["reach", join(project, "no-such-file.json")]);
+  assert.equal(missing.status, 2);
+  assert.equal(JSON.parse(missing.stderr).code, "invalid_field");
+});
+
+test("a TypeScript consumer compiles against the shipped types with tsc --strict", () => {
+  writeFileSync(
+    join(project, "consumer.ts"),
+    `import { reach, solve, validate, version, type Scenario, type ReachResult, type SolveResult,
+         type EngineError } from "reachguard";
+const scenario: Scenario = {
+  horizon: 5, samples: 50, separation: 1,
+  aircraft: [{ name: "A", model: { kind: "quadrotor" }, initialSet: { shape: { diagonal: [1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 1e-6, 1e-6] } },
+               controlSet: { shape: { diagonal: [0.01, 1e-8, 1e-8] } } }],
+};
+const r: ReachResult = reach(scenario);
+const first: Float64Array = r.aircraft[0].external;
+const s: SolveResult = solve(JSON.stringify(scenario), { tubes: true });
+const certified: boolean = s.certified;
+const status: string = s.attempts[0]?.partOne.status ?? "none";
+try { validate("{"); } catch (e) { const err = e as EngineError; const code: string = err.code; console.log(code, err.path); }
+console.log(version(), first.length, certified, status);
+`,
+  );
+  writeFileSync(
+    join(project, "tsconfig.json"),
+    JSON.stringify({
+      compilerOptions: { strict: true, noEmit: true, module: "nodenext", moduleResolution: "nodenext", target: "es2022", lib: ["es2022", "dom"], types: [] },
+      files: ["consumer.ts"],
+    }),
+  );
+  const out = spawnSync(tsc, ["-p", project]);
+  assert.equal(out.status, 0, out.stdout.toString() + out.stderr.toString());
+});
+
+/** A scenario edited by `edit`, as an object. */
+function edited(edit) {
+  const s = JSON.parse(scenarioText("quadrotor-pair"));
+  edit(s);
+  return s;
+}
+
+test("bad input throws an Error with code, message and path, for every error class", async () => {
+  const { reach, validate } = await load();
+  const cases = [
+    ["malformed_json", "", '{"horizon": 5,'],
+    ["invalid_field", "aircraft[0].model.kind", edited((s) => (s.aircraft[0].model.kind = "helicopter"))],
+    ["invalid_field", "horizon", edited((s) => (s.horizon = "five"))],
+    ["dimension_mismatch", "aircraft[0].initialSet.center", edited((s) => (s.aircraft[0].initialSet.center = [0, 0]))],
+    ["not_symmetric", "aircraft[1].controlSet.shape", edited((s) => (s.aircraft[1].controlSet.shape = [[0.01, 1e-3, 0], [0, 1e-8, 0], [0, 0, 1e-8]]))],
+    ["not_positive_semidefinite", "aircraft[1].controlSet.shape", edited((s) => (s.aircraft[1].controlSet.shape = { diagonal: [0.01, -1e-8, 1e-8] }))],
+    ["non_finite", "separation", edited((s) => (s.separation = NaN))],
+    ["non_finite", "aircraft[0].initialSet.center", edited((s) => (s.aircraft[0].initialSet.center[3] = Infinity))],
+    ["out_of_range", "horizon", edited((s) => (s.horizon = -5))],
+    ["limit_exceeded", "samples", edited((s) => (s.samples = 10_000_000))],
+    ["numerical", "aircraft[0].model.airspeed", edited((s) => {
+      s.aircraft[0].model = { kind: "fixedWing", airspeed: 3, heading: 1, start: [0, 0] };
+      s.aircraft[0].initialSet = { shape: { diagonal: [1, 1, 1, 1, 1, 1] } };
+      s.aircraft[0].controlSet = { shape: { diagonal: [1e-4, 1e-4] } };
+    })],
+  ];
+  for (const [code, path, input] of cases) {
+    for (const call of [reach, validate]) {
+      assert.throws(
+        () => call(input),
+        (e) => {
+          assert.ok(e instanceof Error, "an Error");
+          assert.equal(e.code, code, `${call.name}: ${e.message}`);
+          assert.ok(e.path.startsWith(path), `${code}: path ${e.path} vs ${path}`);
+          assert.ok(e.message.length > 0);
+          return true;
+        },
+      );
+    }
+  }
+  assert.throws(() => reach(42), (e) => e.code === "malformed_json");
+});
+
+test("after a trap inside the module, the next call still works", async () => {
+  const { reach, __panicForTests } = await load();
+  const before = reach(scenarioText("fixedwing-pair"));
+  for (let i = 0; i < 20; i++) {
+    assert.throws(() => __panicForTests(), WebAssembly.RuntimeError);
+  }
+  const afterwards = reach(scenarioText("fixedwing-pair"));
+  assert.equal(worstRelative(afterwards.aircraft[0].external, before.aircraft[0].external, "after trap"), 0);
+});
