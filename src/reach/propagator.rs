@@ -5,7 +5,6 @@
 //! step satisfies `E(F B p, F B P B' F') ⊆ S ⊆ E(F B p, h W)` (constant controls inside;
 //! Cauchy–Schwarz outside, `W` the one-step Gramian of `B P B'`).
 
-
 use super::structured::Transition;
 use super::ReachProblem;
 use crate::dynamics::discretize::discretize;
