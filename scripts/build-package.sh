@@ -8,6 +8,6 @@ if [[ ! -x tools/node_modules/.bin/wasm-opt ]]; then
   (cd tools && npm ci --no-audit --no-fund --silent)
 fi
 export PATH="$PWD/tools/node_modules/.bin:$HOME/.cargo/bin:$PATH"
-wasm-pack build --release --target web --out-dir pkg --out-name reachguard
+wasm-pack build --profile wasm-release --target web --out-dir pkg --out-name reachguard
 node pkg-config/assemble.mjs
 ls -l pkg/reachguard_bg.wasm | awk '{print "pkg/reachguard_bg.wasm: " $5 " bytes"}'

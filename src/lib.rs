@@ -9,6 +9,7 @@
 //! (JSON out). [`ellipsoid`] holds the set calculus every step uses. The core has no I/O and no
 //! WebAssembly dependency.
 
+pub mod drawing;
 pub mod dynamics;
 pub mod ellipsoid;
 pub mod error;

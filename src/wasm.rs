@@ -8,7 +8,9 @@
 use js_sys::{Array, Float64Array, Object, Reflect};
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
+use wasm_bindgen::JsCast;
 
+use crate::drawing::{draw, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
 use crate::report::{aircraft_reach, reach_report, AircraftReach};
 use crate::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
@@ -31,19 +33,53 @@ fn internal(message: impl std::fmt::Display) -> Error {
     Error::new(ErrorCode::Numerical, format!("cannot build the result: {message}"))
 }
 
-/// A scenario from a JSON string or a JS object; errors name the field.
+/// A scenario from a JSON string or a JS object; errors name the field. An object goes through
+/// JSON text, so that it is checked exactly like a string (unknown fields included), after a
+/// walk that reports a non-finite number (which JSON cannot hold) with its path.
 fn scenario_from(value: JsValue) -> Result<Scenario, Error> {
+    parse_scenario(&json_text(&value, "a scenario is a JSON string or an object")?)
+}
+
+/// The JSON text of a string or an object.
+fn json_text(value: &JsValue, what: &str) -> Result<String, Error> {
     if let Some(text) = value.as_string() {
-        return parse_scenario(&text);
+        return Ok(text);
     }
     if !value.is_object() {
-        return Err(Error::new(ErrorCode::MalformedJson, "a scenario is a JSON string or an object"));
+        return Err(Error::new(ErrorCode::MalformedJson, what));
     }
-    let deserializer = serde_wasm_bindgen::Deserializer::from(value);
-    serde_path_to_error::deserialize(deserializer).map_err(|e| {
-        let path = e.path().to_string();
-        let path = if path == "." { String::new() } else { path };
-        Error::new(ErrorCode::InvalidField, e.into_inner().to_string()).at(&path)
+    if let Some(path) = non_finite_path(value, "", 0) {
+        return Err(Error::new(ErrorCode::NonFinite, "a number is NaN or infinite").at(&path));
+    }
+    js_sys::JSON::stringify(value).ok().and_then(|t| t.as_string()).ok_or_else(|| {
+        Error::new(ErrorCode::MalformedJson, "the object cannot be written as JSON (does it hold a cycle?)")
+    })
+}
+
+/// Deepest nesting the non-finite walk follows (far beyond any scenario; a cycle stops here and
+/// is then reported by `JSON.stringify`).
+const MAX_NESTING: usize = 64;
+
+/// The path of the first NaN or infinite number in `value`, in the engine's path syntax.
+fn non_finite_path(value: &JsValue, path: &str, depth: usize) -> Option<String> {
+    if let Some(x) = value.as_f64() {
+        return (!x.is_finite()).then(|| path.to_string());
+    }
+    if depth >= MAX_NESTING || !value.is_object() {
+        return None;
+    }
+    if Array::is_array(value) {
+        return Array::from(value)
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| non_finite_path(&v, &format!("{path}[{i}]"), depth + 1));
+    }
+    let object = value.unchecked_ref::<Object>();
+    Object::entries(object).iter().find_map(|entry| {
+        let pair = Array::from(&entry);
+        let key = pair.get(0).as_string().unwrap_or_default();
+        let child = if path.is_empty() { key } else { format!("{path}.{key}") };
+        non_finite_path(&pair.get(1), &child, depth + 1)
     })
 }
 
@@ -64,13 +100,13 @@ fn get(target: &JsValue, key: &str) -> Result<JsValue, Error> {
 }
 
 /// The bulk arrays of one aircraft's tube, moved out before serialising the rest.
-struct TubeArrays([Vec<f64>; 4]);
+struct TubeBulk([Vec<f64>; 4]);
 
-impl TubeArrays {
+impl TubeBulk {
     const KEYS: [&'static str; 4] = ["centers", "goodCurves", "external", "internal"];
 
     fn take(a: &mut AircraftReach) -> Self {
-        TubeArrays([
+        TubeBulk([
             std::mem::take(&mut a.centers),
             std::mem::take(&mut a.good_curves),
             std::mem::take(&mut a.external),
@@ -88,7 +124,7 @@ impl TubeArrays {
 
 /// Aircraft tubes as a JS array, bulk numbers as `Float64Array`s.
 fn tubes_to_js(mut aircraft: Vec<AircraftReach>) -> Result<JsValue, Error> {
-    let arrays: Vec<TubeArrays> = aircraft.iter_mut().map(TubeArrays::take).collect();
+    let arrays: Vec<TubeBulk> = aircraft.iter_mut().map(TubeBulk::take).collect();
     let js = to_js(&aircraft)?;
     let list = Array::from(&js);
     for (i, a) in arrays.iter().enumerate() {
@@ -201,4 +237,116 @@ pub fn panic_for_tests() {
     {
         panic!("deliberate panic for the robustness test");
     }
+}
+
+/// `project`'s options as they come from JS.
+#[derive(serde::Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+struct DrawingOptionsJs {
+    axes: Vec<usize>,
+    #[serde(default = "default_points")]
+    points: usize,
+    #[serde(default = "default_stride")]
+    stride: usize,
+}
+
+fn default_points() -> usize {
+    64
+}
+
+fn default_stride() -> usize {
+    1
+}
+
+/// A number array of a tube: a `Float64Array` or a plain array.
+fn numbers(tube: &JsValue, key: &str) -> Result<Vec<f64>, Error> {
+    let value = get(tube, key)?;
+    if let Some(typed) = value.dyn_ref::<Float64Array>() {
+        return Ok(typed.to_vec());
+    }
+    serde_wasm_bindgen::from_value(value).map_err(|_| {
+        Error::new(ErrorCode::InvalidField, "expected a Float64Array or an array of numbers").at(key)
+    })
+}
+
+fn count(tube: &JsValue, key: &str) -> Result<usize, Error> {
+    get(tube, key)?
+        .as_f64()
+        .filter(|v| v.fract() == 0.0 && *v >= 0.0 && *v <= u32::MAX as f64)
+        .map(|v| v as usize)
+        .ok_or_else(|| Error::new(ErrorCode::InvalidField, "expected a whole number").at(key))
+}
+
+/// Drawable projections of tubes (`reach(...).aircraft`, or `solve(..., { tubes: true }).tubes.final`)
+/// onto 2 or 3 state coordinates (`AircraftDrawing[]`).
+#[wasm_bindgen(unchecked_return_type = "AircraftDrawing[]")]
+pub fn project(
+    #[wasm_bindgen(unchecked_param_type = "AircraftTube[]")] tubes: JsValue,
+    #[wasm_bindgen(unchecked_param_type = "DrawingOptions")] options: JsValue,
+) -> Result<JsValue, JsValue> {
+    project_js(tubes, options).map_err(into_error)
+}
+
+struct OwnedTube {
+    name: String,
+    state_dim: usize,
+    direction_count: usize,
+    arrays: [Vec<f64>; 3],
+}
+
+fn project_js(tubes: JsValue, options: JsValue) -> Result<JsValue, Error> {
+    let text = json_text(&options, "the options are an object")?;
+    let options: DrawingOptionsJs =
+        serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(&text)).map_err(|e| {
+            let path = e.path().to_string();
+            Error::new(ErrorCode::InvalidField, e.into_inner().to_string()).at(if path == "." {
+                ""
+            } else {
+                &path
+            })
+        })?;
+    if !Array::is_array(&tubes) {
+        return Err(Error::new(ErrorCode::InvalidField, "tubes must be an array of aircraft tubes"));
+    }
+    let owned = Array::from(&tubes)
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let read = || -> Result<OwnedTube, Error> {
+                Ok(OwnedTube {
+                    name: get(&t, "name")?.as_string().unwrap_or_default(),
+                    state_dim: count(&t, "stateDim")?,
+                    direction_count: count(&t, "directionCount")?,
+                    arrays: [numbers(&t, "centers")?, numbers(&t, "external")?, numbers(&t, "internal")?],
+                })
+            };
+            read().map_err(|e| e.at(&format!("[{i}]")))
+        })
+        .collect::<Result<Vec<_>, Error>>()?;
+    let views: Vec<TubeArrays<'_>> = owned
+        .iter()
+        .map(|t| TubeArrays {
+            name: &t.name,
+            state_dim: t.state_dim,
+            direction_count: t.direction_count,
+            centers: &t.arrays[0],
+            external: &t.arrays[1],
+            internal: &t.arrays[2],
+        })
+        .collect();
+    let mut drawings =
+        draw(&views, &DrawingOptions { axes: options.axes, points: options.points, stride: options.stride })?;
+    let bulk: Vec<[Vec<f64>; 3]> = drawings
+        .iter_mut()
+        .map(|d| [std::mem::take(&mut d.centers), std::mem::take(&mut d.outer), std::mem::take(&mut d.inner)])
+        .collect();
+    let js = to_js(&drawings)?;
+    let list = Array::from(&js);
+    for (i, arrays) in bulk.iter().enumerate() {
+        let target = list.get(i as u32);
+        for (key, values) in ["centers", "outer", "inner"].iter().zip(arrays) {
+            set(&target, key, &Float64Array::from(values.as_slice()).into())?;
+        }
+    }
+    Ok(js)
 }

@@ -235,3 +235,28 @@ export interface SolveOptions {
   /** Include the initial and final tubes (large). */
   tubes?: boolean;
 }
+
+/** Options of `project`. */
+export interface DrawingOptions {
+  /** Two or three distinct state coordinates, e.g. `[0, 1]` for (x, y). */
+  axes: number[];
+  /** Boundary points of each 2-D outline (default 64). */
+  points?: number;
+  /** Draw every `stride`-th sample and the last (default 1). */
+  stride?: number;
+}
+
+/**
+ * Drawable sets of one aircraft in world coordinates, with `d = axes.length`:
+ * - `centers`: `[sample][d]`;
+ * - `outer`: 2-D, the outline of the outer set (intersection of the projected externals),
+ *   `[sample][point][2]`; 3-D, the least-volume projected external, `[sample][9]` column-major;
+ * - `inner`: the projected internal of largest area/volume, `[sample][d*d]` column-major.
+ */
+export interface AircraftDrawing {
+  name: string;
+  samples: number[];
+  centers: Float64Array;
+  outer: Float64Array;
+  inner: Float64Array;
+}

@@ -142,8 +142,8 @@ test("the CLI prints JSON and exits 2 with a JSON error on a bad file", () => {
 test("a TypeScript consumer compiles against the shipped types with tsc --strict", () => {
   writeFileSync(
     join(project, "consumer.ts"),
-    `import { reach, solve, validate, version, type Scenario, type ReachResult, type SolveResult,
-         type EngineError } from "reachguard";
+    `import { reach, solve, validate, version, project, type Scenario, type ReachResult, type SolveResult,
+         type EngineError, type AircraftDrawing } from "reachguard";
 const scenario: Scenario = {
   horizon: 5, samples: 50, separation: 1,
   aircraft: [{ name: "A", model: { kind: "quadrotor" }, initialSet: { shape: { diagonal: [1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 1e-6, 1e-6] } },
@@ -153,9 +153,11 @@ const r: ReachResult = reach(scenario);
 const first: Float64Array = r.aircraft[0].external;
 const s: SolveResult = solve(JSON.stringify(scenario), { tubes: true });
 const certified: boolean = s.certified;
+const drawn: AircraftDrawing[] = project(r.aircraft, { axes: [0, 1], points: 32 });
+const outline: Float64Array = drawn[0].outer;
 const status: string = s.attempts[0]?.partOne.status ?? "none";
 try { validate("{"); } catch (e) { const err = e as EngineError; const code: string = err.code; console.log(code, err.path); }
-console.log(version(), first.length, certified, status);
+console.log(version(), first.length, certified, status, outline.length);
 `,
   );
   writeFileSync(
@@ -182,6 +184,7 @@ test("bad input throws an Error with code, message and path, for every error cla
     ["malformed_json", "", '{"horizon": 5,'],
     ["invalid_field", "aircraft[0].model.kind", edited((s) => (s.aircraft[0].model.kind = "helicopter"))],
     ["invalid_field", "horizon", edited((s) => (s.horizon = "five"))],
+    ["invalid_field", "aircraft[0]", edited((s) => (s.aircraft[0].colour = "red"))],
     ["dimension_mismatch", "aircraft[0].initialSet.center", edited((s) => (s.aircraft[0].initialSet.center = [0, 0]))],
     ["not_symmetric", "aircraft[1].controlSet.shape", edited((s) => (s.aircraft[1].controlSet.shape = [[0.01, 1e-3, 0], [0, 1e-8, 0], [0, 0, 1e-8]]))],
     ["not_positive_semidefinite", "aircraft[1].controlSet.shape", edited((s) => (s.aircraft[1].controlSet.shape = { diagonal: [0.01, -1e-8, 1e-8] }))],
@@ -210,6 +213,26 @@ test("bad input throws an Error with code, message and path, for every error cla
     }
   }
   assert.throws(() => reach(42), (e) => e.code === "malformed_json");
+});
+
+test("project turns tubes into drawable 2-D outlines and 3-D shapes", async () => {
+  const { reach, solve, project } = await load();
+  const r = reach(scenarioText("quadrotor-pair"));
+  const flat = project(r.aircraft, { axes: [0, 1], points: 48, stride: 20 });
+  assert.equal(flat.length, 2);
+  assert.deepEqual(flat[0].samples, [0, 20, 40, 60, 80, 100, 120, 140, 160, 180, 200]);
+  assert.ok(flat[0].outer instanceof Float64Array);
+  assert.equal(flat[0].outer.length, 11 * 48 * 2);
+  assert.equal(flat[0].centers[0], 1.6);
+  const solid = project(r.aircraft, { axes: [0, 1, 2], stride: 100 });
+  assert.equal(solid[1].outer.length, 3 * 9);
+  const s = solve(scenarioText("fixedwing-pair"), { tubes: true });
+  const after = project(s.tubes.final, { axes: [0, 1] });
+  assert.equal(after[0].samples.length, s.tubes.times.length);
+  assert.throws(() => project(r.aircraft, { axes: [0, 0] }), (e) => e.code === "out_of_range" && e.path === "axes");
+  assert.throws(() => project(r.aircraft, { axes: [0, 1], colour: "red" }), (e) => e.code === "invalid_field");
+  assert.throws(() => project([{ name: "x", stateDim: 2, directionCount: 1, centers: [0, 0], external: [1], internal: [1] }], { axes: [0, 1] }),
+    (e) => e.code === "dimension_mismatch" && e.path === "[0].external");
 });
 
 test("after a trap inside the module, the next call still works", async () => {

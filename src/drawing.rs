@@ -1,0 +1,242 @@
+//! Drawable projections of reach tubes: for a chosen pair or triple of state coordinates, per
+//! aircraft and per sample, the outer set and an inner set in world coordinates, so that the
+//! page, the Python demo and other UIs do not reimplement the geometry.
+//!
+//! - 2-D: the outline of the intersection of the projected external ellipses (an outer set; the
+//!   projection of an intersection lies inside the intersection of the projections) as boundary
+//!   points, and the projected internal ellipse of largest area (inside the reach set).
+//! - 3-D: the projected external ellipsoid of least volume (an outer set) and the projected
+//!   internal one of largest volume, as shape matrices, for a mesh.
+//!
+//! It works on the flat arrays of a result ([`crate::report::AircraftReach`]), so a result that
+//! went to JavaScript and back can be drawn without recomputing it.
+
+use serde::Serialize;
+
+use crate::ellipsoid::Ellipsoid;
+use crate::error::{Error, ErrorCode, Result};
+use crate::linalg::{Mat, Vector};
+use crate::reach::outer_outline_2d;
+use crate::reach::projection::MAX_OUTLINE_POINTS;
+
+/// One aircraft's tube as flat arrays (the layout of [`crate::report::LAYOUT`]).
+#[derive(Debug, Clone, Copy)]
+pub struct TubeArrays<'a> {
+    /// Name.
+    pub name: &'a str,
+    /// State dimension `n`.
+    pub state_dim: usize,
+    /// Number of directions `D`.
+    pub direction_count: usize,
+    /// `[sample][state]`, world coordinates.
+    pub centers: &'a [f64],
+    /// `[direction][sample][n*n]` column-major.
+    pub external: &'a [f64],
+    /// Same layout.
+    pub internal: &'a [f64],
+}
+
+/// What to draw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrawingOptions {
+    /// Two or three distinct state coordinates.
+    pub axes: Vec<usize>,
+    /// Boundary points of each 2-D outline (`3..=MAX_OUTLINE_POINTS`).
+    pub points: usize,
+    /// Draw every `stride`-th sample (and the last), `>= 1`.
+    pub stride: usize,
+}
+
+/// Drawable sets of one aircraft.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct AircraftDrawing {
+    /// Name.
+    pub name: String,
+    /// The sample indices drawn.
+    pub samples: Vec<usize>,
+    /// Centres `[sample][axis]`.
+    pub centers: Vec<f64>,
+    /// 2-D: outline points of the outer set, `[sample][point][2]`; 3-D: shape matrices of the
+    /// least-volume projected external, `[sample][3*3]` column-major.
+    pub outer: Vec<f64>,
+    /// The projected internal of largest area or volume, `[sample][d*d]` column-major.
+    pub inner: Vec<f64>,
+}
+
+/// Projects every tube onto `options.axes`.
+pub fn draw(tubes: &[TubeArrays<'_>], options: &DrawingOptions) -> Result<Vec<AircraftDrawing>> {
+    check_options(options)?;
+    tubes.iter().enumerate().map(|(i, t)| draw_one(t, options).map_err(|e| e.at(&format!("[{i}]")))).collect()
+}
+
+fn check_options(options: &DrawingOptions) -> Result<()> {
+    let d = options.axes.len();
+    if !(2..=3).contains(&d) {
+        return Err(Error::new(ErrorCode::OutOfRange, format!("draw 2 or 3 axes, not {d}")).at("axes"));
+    }
+    if options.axes.iter().enumerate().any(|(i, a)| options.axes[..i].contains(a)) {
+        return Err(Error::new(ErrorCode::OutOfRange, "the axes must be distinct").at("axes"));
+    }
+    if !(3..=MAX_OUTLINE_POINTS).contains(&options.points) {
+        return Err(Error::new(
+            ErrorCode::OutOfRange,
+            format!("points must be in 3..={MAX_OUTLINE_POINTS}, got {}", options.points),
+        )
+        .at("points"));
+    }
+    if options.stride == 0 {
+        return Err(Error::new(ErrorCode::OutOfRange, "stride must be >= 1").at("stride"));
+    }
+    Ok(())
+}
+
+fn sample_count(t: &TubeArrays<'_>) -> Result<usize> {
+    let n = t.state_dim;
+    if n == 0 || t.centers.len() % n != 0 {
+        return Err(
+            Error::new(ErrorCode::DimensionMismatch, "centers does not hold whole states").at("centers")
+        );
+    }
+    let samples = t.centers.len() / n;
+    for (name, values) in [("external", t.external), ("internal", t.internal)] {
+        if values.len() != t.direction_count * samples * n * n || t.direction_count == 0 {
+            return Err(Error::new(
+                ErrorCode::DimensionMismatch,
+                format!(
+                    "{name} must hold directionCount * samples * n^2 = {} numbers",
+                    t.direction_count * samples * n * n
+                ),
+            )
+            .at(name));
+        }
+    }
+    if !t.centers.iter().chain(t.external).chain(t.internal).all(|v| v.is_finite()) {
+        return Err(Error::new(ErrorCode::NonFinite, "the tube holds a non-finite number"));
+    }
+    Ok(samples)
+}
+
+fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions) -> Result<AircraftDrawing> {
+    let samples = sample_count(t)?;
+    let n = t.state_dim;
+    if let Some(&bad) = options.axes.iter().find(|&&a| a >= n) {
+        return Err(Error::new(
+            ErrorCode::OutOfRange,
+            format!("axis {bad} is not below the state dimension {n}"),
+        )
+        .at("axes"));
+    }
+    let mut chosen: Vec<usize> = (0..samples).step_by(options.stride).collect();
+    if chosen.last() != Some(&(samples - 1)) {
+        chosen.push(samples - 1);
+    }
+    let d = options.axes.len();
+    let mut drawing = AircraftDrawing {
+        name: t.name.to_string(),
+        samples: chosen.clone(),
+        centers: vec![],
+        outer: vec![],
+        inner: vec![],
+    };
+    for &k in &chosen {
+        let centre = Vector::from_column_slice(&t.centers[k * n..(k + 1) * n]);
+        let project = |values: &[f64], dir: usize| -> Result<Ellipsoid> {
+            let offset = (dir * samples + k) * n * n;
+            let shape = Mat::from_column_slice(n, n, &values[offset..offset + n * n]);
+            Ellipsoid::from_parts_unchecked(centre.clone(), shape).project(&options.axes)
+        };
+        let externals =
+            (0..t.direction_count).map(|dir| project(t.external, dir)).collect::<Result<Vec<_>>>()?;
+        let internals =
+            (0..t.direction_count).map(|dir| project(t.internal, dir)).collect::<Result<Vec<_>>>()?;
+        drawing.centers.extend(options.axes.iter().map(|&a| centre[a]));
+        if d == 2 {
+            for p in outer_outline_2d(&externals, options.points)? {
+                drawing.outer.extend_from_slice(&p);
+            }
+        } else {
+            drawing.outer.extend_from_slice(extreme_by_volume(&externals, f64::lt).shape().as_slice());
+        }
+        drawing.inner.extend_from_slice(extreme_by_volume(&internals, f64::gt).shape().as_slice());
+    }
+    Ok(drawing)
+}
+
+/// The ellipsoid whose `det` (volume squared, up to a constant) is best by `better`.
+fn extreme_by_volume(sets: &[Ellipsoid], better: fn(&f64, &f64) -> bool) -> &Ellipsoid {
+    let mut best = &sets[0];
+    let mut best_det = sets[0].shape().determinant();
+    for e in &sets[1..] {
+        let det = e.shape().determinant();
+        if better(&det, &best_det) {
+            (best, best_det) = (e, det);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::reach_report;
+    use crate::scenario::{parse_scenario, prepare};
+
+    fn report() -> crate::report::ReachReport {
+        let text = include_str!("../scenarios/quadrotor-pair.json");
+        let mut s = parse_scenario(text).unwrap();
+        s.samples = 20;
+        reach_report(&prepare(&s).unwrap()).unwrap()
+    }
+
+    fn arrays(a: &crate::report::AircraftReach) -> TubeArrays<'_> {
+        TubeArrays {
+            name: &a.name,
+            state_dim: a.state_dim,
+            direction_count: a.direction_count,
+            centers: &a.centers,
+            external: &a.external,
+            internal: &a.internal,
+        }
+    }
+
+    #[test]
+    fn outlines_hold_the_inner_sets_and_3d_shapes_nest() {
+        let r = report();
+        let tubes: Vec<_> = r.aircraft.iter().map(arrays).collect();
+        let flat = draw(&tubes, &DrawingOptions { axes: vec![0, 1], points: 90, stride: 5 }).unwrap();
+        assert_eq!(flat[0].samples, vec![0, 5, 10, 15, 20]);
+        assert_eq!(flat[0].outer.len(), 5 * 90 * 2);
+        // Every point of an inner ellipse's boundary lies inside the outline's ellipses: check
+        // that the inner ellipse's extent along x is within the outline's x-range.
+        for s in 0..5 {
+            let xs: Vec<f64> = (0..90).map(|p| flat[0].outer[(s * 90 + p) * 2]).collect();
+            let (lo, hi) =
+                xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+            let cx = flat[0].centers[s * 2];
+            let half = flat[0].inner[s * 4].sqrt();
+            assert!(cx - half >= lo - 1e-6 * (1.0 + hi - lo) && cx + half <= hi + 1e-6 * (1.0 + hi - lo));
+        }
+        let solid = draw(&tubes, &DrawingOptions { axes: vec![0, 1, 2], points: 3, stride: 10 }).unwrap();
+        assert_eq!(solid[1].outer.len(), 3 * 9);
+        assert_eq!(solid[1].inner.len(), 3 * 9);
+    }
+
+    #[test]
+    fn bad_requests_are_errors_naming_the_field() {
+        let r = report();
+        let tubes: Vec<_> = r.aircraft.iter().map(arrays).collect();
+        let bad = |axes: Vec<usize>, points: usize, stride: usize| {
+            draw(&tubes, &DrawingOptions { axes, points, stride }).unwrap_err()
+        };
+        assert_eq!(bad(vec![0], 10, 1).path, "axes");
+        assert_eq!(bad(vec![0, 0], 10, 1).path, "axes");
+        assert_eq!(bad(vec![0, 99], 10, 1).path, "[0].axes");
+        assert_eq!(bad(vec![0, 1], 2, 1).path, "points");
+        assert_eq!(bad(vec![0, 1], 10, 0).path, "stride");
+        let mut short = tubes[0];
+        short.external = &short.external[..10];
+        let e = draw(&[short], &DrawingOptions { axes: vec![0, 1], points: 10, stride: 1 }).unwrap_err();
+        assert_eq!((e.code, e.path.as_str()), (ErrorCode::DimensionMismatch, "[0].external"));
+    }
+}
