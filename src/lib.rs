@@ -5,9 +5,10 @@
 //! outer by construction (DESIGN.md §2).
 //!
 //! The data flows one way: [`scenario`] (JSON in, validated) → [`dynamics`] (models,
-//! discretisation) → [`reach`] (tubes, exact and bounded support functions) → [`report`]
-//! (JSON out). [`ellipsoid`] holds the set calculus every step uses. The core has no I/O and no
-//! WebAssembly dependency.
+//! discretisation) → [`reach`] (tubes, exact and bounded support functions) → [`synth`]
+//! (control-set synthesis) → [`verify`] (certificates) → [`report`], [`solve`] and [`drawing`]
+//! (results as data). [`ellipsoid`] holds the set calculus every step uses. The core has no I/O
+//! and no WebAssembly dependency; `wasm` (wasm32 only) is the JS API over it.
 
 pub mod drawing;
 pub mod dynamics;

@@ -13,7 +13,7 @@ use wasm_bindgen::JsCast;
 use crate::drawing::{draw, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
 use crate::report::{aircraft_reach, reach_report, AircraftReach};
-use crate::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
+use crate::scenario::{parse_scenario, prepare, PreparedScenario, Scenario};
 use crate::solve::solve as solve_core;
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -157,10 +157,12 @@ pub fn version() -> String {
     format!("reachguard {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// The JSON Schema of a scenario, as an object.
+/// The JSON Schema of a scenario, as an object. The checked-in copy (`schema/`, kept equal to
+/// the generated one by `tests/schema.rs`), so the schema generator stays out of the module.
 #[wasm_bindgen(unchecked_return_type = "object")]
 pub fn schema() -> Result<JsValue, JsValue> {
-    js_sys::JSON::parse(&schema_json()).map_err(|_| into_error(internal("the schema is not JSON")))
+    js_sys::JSON::parse(include_str!("../schema/scenario.schema.json"))
+        .map_err(|_| into_error(internal("the schema is not JSON")))
 }
 
 /// Validates a scenario (object or JSON string): `{ valid: true }`, or throws.
