@@ -19,7 +19,7 @@
 //! `rem_x = tail_K(x) |D l| max_{x in R(t_j)} |D^{-1} x|`,
 //! `rem_u = Delta tail_{K-1}(x) |D l| sum_i |D^{-1} B_i|_F max_{u in U_i} |u|`.
 //!
-//! `K` is the least order whose tail factor is below [`TAIL_TOLERANCE`], at most [`MAX_ORDER`].
+//! `K` is the least order whose tail factor is below `TAIL_TOLERANCE` (1e-12), at most [`MAX_ORDER`].
 //! The first term, `Delta rho(A' l | R(t_j))`, is "speed times step"; the others are of higher
 //! order in `Delta`.
 
