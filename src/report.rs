@@ -139,6 +139,11 @@ pub struct ClosestApproach {
 
 /// Computes the tubes of every aircraft and the closest-approach checks.
 pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
+    reach_report_with_tubes(prepared).map(|(report, _)| report)
+}
+
+/// [`reach_report`] and the tubes behind it (for a certificate of the same tubes).
+pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachReport, Vec<ReachTube>)> {
     let tubes = prepared
         .aircraft
         .iter()
@@ -156,7 +161,7 @@ pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
         }
     }
     let aircraft = prepared.aircraft.iter().zip(&tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect();
-    Ok(ReachReport {
+    let report = ReachReport {
         engine: format!("reachguard {}", env!("CARGO_PKG_VERSION")),
         scenario: prepared.scenario.name.clone(),
         times,
@@ -165,7 +170,8 @@ pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
         layout: LAYOUT,
         aircraft,
         closest,
-    })
+    };
+    Ok((report, tubes))
 }
 
 /// One aircraft's tube as flat arrays in world coordinates (see [`LAYOUT`]).

@@ -12,9 +12,9 @@ use wasm_bindgen::JsCast;
 
 use crate::drawing::{draw, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
-use crate::report::{aircraft_reach, reach_report, AircraftReach};
+use crate::report::{aircraft_reach, reach_report_with_tubes, AircraftReach};
 use crate::scenario::{parse_scenario, prepare, PreparedScenario, Scenario};
-use crate::solve::solve as solve_core;
+use crate::solve::{certify, solve as solve_core};
 
 #[wasm_bindgen(typescript_custom_section)]
 const TYPES: &'static str = include_str!("wasm_types.d.ts");
@@ -176,19 +176,29 @@ pub fn validate(
     Ok(result.into())
 }
 
-/// Reach tubes of every aircraft and the closest-approach checks (`ReachResult`).
+/// Reach tubes of every aircraft and the closest-approach checks (`ReachResult`). With
+/// `options.certificate`, also the verifier's certificate of these tubes (`certificate`).
 #[wasm_bindgen(unchecked_return_type = "ReachResult")]
 pub fn reach(
     #[wasm_bindgen(unchecked_param_type = "Scenario | string")] scenario: JsValue,
+    #[wasm_bindgen(unchecked_optional_param_type = "ReachOptions")] options: JsValue,
 ) -> Result<JsValue, JsValue> {
-    reach_js(scenario).map_err(into_error)
+    reach_js(scenario, options).map_err(into_error)
 }
 
-fn reach_js(scenario: JsValue) -> Result<JsValue, Error> {
-    let mut report = reach_report(&prepared_from(scenario)?)?;
+fn reach_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
+    let with_certificate = options.is_object() && get(&options, "certificate")?.is_truthy();
+    let prepared = prepared_from(scenario)?;
+    let (mut report, tubes) = reach_report_with_tubes(&prepared)?;
     let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft))?;
     let js = to_js(&report)?;
     set(&js, "aircraft", &aircraft)?;
+    if with_certificate {
+        let certificate = certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?;
+        let value = to_js(&certificate)?;
+        certificate_arrays_to_js(&value, &certificate.pairs)?;
+        set(&js, "certificate", &value)?;
+    }
     Ok(js)
 }
 
@@ -197,7 +207,7 @@ fn reach_js(scenario: JsValue) -> Result<JsValue, Error> {
 #[wasm_bindgen(unchecked_return_type = "SolveResult")]
 pub fn solve(
     #[wasm_bindgen(unchecked_param_type = "Scenario | string")] scenario: JsValue,
-    #[wasm_bindgen(unchecked_param_type = "SolveOptions | undefined")] options: JsValue,
+    #[wasm_bindgen(unchecked_optional_param_type = "SolveOptions")] options: JsValue,
 ) -> Result<JsValue, JsValue> {
     solve_js(scenario, options).map_err(into_error)
 }

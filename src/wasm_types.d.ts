@@ -132,6 +132,12 @@ export interface ClosestApproach {
   separationViolated: boolean;
 }
 
+/** Options of `reach`. */
+export interface ReachOptions {
+  /** Also certify the tubes (the verifier of `solve`, on the tubes as they are). */
+  certificate?: boolean;
+}
+
 /** The result of `reach`. */
 export interface ReachResult {
   engine: string;
@@ -143,6 +149,8 @@ export interface ReachResult {
   layout: string;
   aircraft: AircraftTube[];
   closest: ClosestApproach[];
+  /** Only with `{ certificate: true }`. */
+  certificate?: Certificate;
 }
 
 /** A solver status. */

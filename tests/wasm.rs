@@ -40,10 +40,10 @@ fn error_code(e: JsValue) -> String {
 
 #[wasm_bindgen_test]
 fn the_js_api_returns_typed_arrays_and_throws_coded_errors() {
-    let result = reachguard::wasm::reach(common::scenario_text("fixedwing-pair").into()).unwrap();
+    let result = reachguard::wasm::reach(common::scenario_text("fixedwing-pair").into(), JsValue::UNDEFINED).unwrap();
     let aircraft = js_sys::Array::from(&js_sys::Reflect::get(&result, &"aircraft".into()).unwrap());
     let external = js_sys::Reflect::get(&aircraft.get(0), &"external".into()).unwrap();
     assert!(external.is_instance_of::<js_sys::Float64Array>());
-    let err = reachguard::wasm::reach("{\"horizon\": ".into()).unwrap_err();
+    let err = reachguard::wasm::reach("{\"horizon\": ".into(), JsValue::UNDEFINED).unwrap_err();
     assert_eq!(error_code(err), "malformed_json");
 }

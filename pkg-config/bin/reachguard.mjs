@@ -30,7 +30,7 @@ const [command, file] = process.argv.slice(2);
 const commands = {
   schema: () => schema(),
   validate: () => validate(readScenario(file)),
-  reach: () => reach(readScenario(file)),
+  reach: () => reach(readScenario(file), undefined),
   solve: () => solve(readScenario(file), undefined),
 };
 if (!(command in commands)) fail("invalid_field", USAGE);
