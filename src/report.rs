@@ -10,7 +10,7 @@ use crate::dynamics::LinearizedModel;
 use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{Mat, Vector};
-use crate::reach::directions::SplitMix64;
+use crate::reach::directions::search_unit_direction;
 use crate::reach::{compute_tube, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
 
@@ -317,29 +317,10 @@ fn unit_axis(n: usize) -> Vector {
     e
 }
 
-/// Maximises `f` over unit vectors near `start` by random local search (deterministic seed).
-/// Any direction is a valid certificate, so a local optimum is enough.
+/// Maximises `f` over unit vectors near `start` (deterministic). Any direction is a valid
+/// certificate, so a local optimum is enough.
 fn hill_climb(start: &Vector, f: &dyn Fn(&Vector) -> f64) -> Vector {
-    let mut rng = SplitMix64(0x0C10_5E57);
-    let mut best = start.clone();
-    let mut best_value = f(&best);
-    let mut radius = 0.3;
-    for _ in 0..SEARCH_TRIALS {
-        let trial = &best + Vector::from_fn(best.len(), |_, _| rng.normal() * radius);
-        let norm = trial.norm();
-        if !(norm > 0.0 && norm.is_finite()) {
-            continue;
-        }
-        let trial = trial / norm;
-        let value = f(&trial);
-        if value > best_value {
-            best = trial;
-            best_value = value;
-        } else {
-            radius = (radius * 0.97).max(1e-4);
-        }
-    }
-    best
+    search_unit_direction(start.clone(), f(start), f, SEARCH_TRIALS, 0.97, 0x0C10_5E57).0
 }
 
 /// Least distance between an inner ellipsoid of each aircraft (an upper bound on the distance

@@ -40,7 +40,8 @@ fn error_code(e: JsValue) -> String {
 
 #[wasm_bindgen_test]
 fn the_js_api_returns_typed_arrays_and_throws_coded_errors() {
-    let result = reachguard::wasm::reach(common::scenario_text("fixedwing-pair").into(), JsValue::UNDEFINED).unwrap();
+    let result =
+        reachguard::wasm::reach(common::scenario_text("fixedwing-pair").into(), JsValue::UNDEFINED).unwrap();
     let aircraft = js_sys::Array::from(&js_sys::Reflect::get(&result, &"aircraft".into()).unwrap());
     let external = js_sys::Reflect::get(&aircraft.get(0), &"external".into()).unwrap();
     assert!(external.is_instance_of::<js_sys::Float64Array>());

@@ -91,6 +91,37 @@ impl SplitMix64 {
     }
 }
 
+/// Maximises `f` over unit vectors near `start` (with `f(start) = start_value`) by random local
+/// search: `trials` Gaussian steps from the best so far, the step shrinking by `shrink` after
+/// each failure; deterministic for a given `seed`. Returns the best direction and its value.
+pub fn search_unit_direction(
+    start: Vector,
+    start_value: f64,
+    f: &dyn Fn(&Vector) -> f64,
+    trials: usize,
+    shrink: f64,
+    seed: u64,
+) -> (Vector, f64) {
+    let mut rng = SplitMix64(seed);
+    let (mut best, mut best_value) = (start, start_value);
+    let mut radius = 0.3;
+    for _ in 0..trials {
+        let trial = &best + Vector::from_fn(best.len(), |_, _| rng.normal() * radius);
+        let norm = trial.norm();
+        if !(norm > 0.0 && norm.is_finite()) {
+            continue;
+        }
+        let trial = trial / norm;
+        let value = f(&trial);
+        if value > best_value {
+            (best, best_value) = (trial, value);
+        } else {
+            radius = (radius * shrink).max(1e-4);
+        }
+    }
+    (best, best_value)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -231,22 +231,32 @@ mod tests {
         ReachProblem::new(&model.system(), x0, u, None).unwrap()
     }
 
-    #[test]
-    fn the_original_set_reproduces_the_exact_support() {
-        let p = quadrotor_problem();
-        let mut l = Vector::zeros(10);
-        l[1] = 1.0; // y
+    /// The support data at 4 s (160 steps of 25 ms) and the exact support, checked to agree
+    /// with the original set (`q = 0`, `Q = I`).
+    fn data_matching_exact_support(
+        p: &ReachProblem,
+        l: &Vector,
+    ) -> (SupportData, crate::reach::SupportEstimate) {
         let (h, steps) = (0.025, 160);
-        let data = support_data(&p, &l, h, steps).unwrap();
-        let exact = ExactSupport::new(&p, h, 1e-13).unwrap().support(&l, h * steps as f64).unwrap();
-        // q = 0, Q = I is the original set: the quadrature term matches the exact support, and
-        // the per-step bound is above it by O(h^2) only.
+        let data = support_data(p, l, h, steps).unwrap();
+        let exact = ExactSupport::new(p, h, 1e-13).unwrap().support(l, h * steps as f64).unwrap();
         let with_abs = data.constant + data.abs_integral;
         assert!(
             (with_abs - exact.value).abs() <= 1e-9 * exact.value.abs().max(1.0),
             "{with_abs} vs {}",
             exact.value
         );
+        (data, exact)
+    }
+
+    #[test]
+    fn the_original_set_reproduces_the_exact_support() {
+        let p = quadrotor_problem();
+        let mut l = Vector::zeros(10);
+        l[1] = 1.0; // y
+                    // q = 0, Q = I is the original set: the quadrature term matches the exact support, and
+                    // the per-step bound is above it by O(h^2) only.
+        let (data, exact) = data_matching_exact_support(&p, &l);
         let bound = data.support_upper_bound(&Vector::zeros(3), &Mat::identity(3, 3));
         assert!(bound >= exact.value - 1e-12);
         assert!(bound - exact.value <= 1e-3 * (exact.value - data.constant));
@@ -260,16 +270,8 @@ mod tests {
         p.inputs.push(crate::reach::InputChannel { matrix: g, set: v });
         let mut l = Vector::zeros(10);
         l[2] = 1.0; // z: the thrust column sees it
-        let (h, steps) = (0.025, 160);
-        let data = support_data(&p, &l, h, steps).unwrap();
-        let exact = ExactSupport::new(&p, h, 1e-13).unwrap().support(&l, h * steps as f64).unwrap();
-        let with_abs = data.constant + data.abs_integral;
-        assert!(
-            (with_abs - exact.value).abs() <= 1e-9 * exact.value.abs().max(1.0),
-            "{with_abs} vs {}",
-            exact.value
-        );
-        let without = support_data(&quadrotor_problem(), &l, h, steps).unwrap();
+        let (data, _) = data_matching_exact_support(&p, &l);
+        let without = support_data(&quadrotor_problem(), &l, 0.025, 160).unwrap();
         assert!(data.constant > without.constant + 1e-3, "the disturbance must widen the support");
     }
 

@@ -24,7 +24,7 @@ use serde::Serialize;
 use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::Vector;
-use crate::reach::directions::SplitMix64;
+use crate::reach::directions::search_unit_direction;
 use crate::reach::ReachTube;
 use crate::scenario::PreparedAircraft;
 use interval::IntervalBound;
@@ -259,7 +259,7 @@ fn best_direction(
         }
     }
     if best_value < 0.0 {
-        (best, best_value) = local_search(best, best_value, &cheap);
+        (best, best_value) = search_unit_direction(best, best_value, &cheap, SEARCH_TRIALS, 0.93, 0x5EA2C4);
     }
     Ok((best, best_value))
 }
@@ -289,28 +289,6 @@ fn separating_normal(
         Ok(Proximity::Separated { direction, .. }) => Some(direction),
         _ => None,
     })
-}
-
-/// Random local search over unit vectors near `start` (deterministic seed).
-fn local_search(start: Vector, start_value: f64, f: &dyn Fn(&Vector) -> f64) -> (Vector, f64) {
-    let mut rng = SplitMix64(0x5EA2C4);
-    let (mut best, mut best_value) = (start, start_value);
-    let mut radius = 0.3;
-    for _ in 0..SEARCH_TRIALS {
-        let trial = &best + Vector::from_fn(best.len(), |_, _| rng.normal() * radius);
-        let norm = trial.norm();
-        if !(norm > 0.0 && norm.is_finite()) {
-            continue;
-        }
-        let trial = trial / norm;
-        let value = f(&trial);
-        if value > best_value {
-            (best, best_value) = (trial, value);
-        } else {
-            radius = (radius * 0.93).max(1e-4);
-        }
-    }
-    (best, best_value)
 }
 
 fn unit_axis(n: usize) -> Vector {
