@@ -18,6 +18,8 @@ echo "== the npm package: build, pack, install, use (node --test tests/js)"
 bash scripts/build-package.sh
 cargo build --release --bin reachguard
 node --test tests/js/
+echo "== the page in headless Chromium (node --test tests/browser; screenshots in test-artifacts/browser)"
+node --test tests/browser/
 echo "== Python cross-check of the synthesis (cvxpy + Clarabel, venv in .venv)"
 bash scripts/python-env.sh
 REACHGUARD_BIN="$PWD/target/release/reachguard" .venv/bin/python -m pytest python/tests -q

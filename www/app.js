@@ -86,8 +86,11 @@ function draw() {
   const { map } = frame(canvas);
   const upto = Number($("time").value);
   const points = 72;
+  // Both outer tubes first, then the nominal paths, then both inner tubes on top, so that no
+  // aircraft's outer set hides the other's inner set. Inner sets get an outline as well: on the
+  // fixed-wing scenario they are a few pixels wide at this scale.
   last.drawings.forEach((d, i) => {
-    const colour = COLOURS[i % COLOURS.length];
+    ctx.fillStyle = COLOURS[i % COLOURS.length].outer;
     for (let s = 0; s <= upto; s++) {
       ctx.beginPath();
       for (let p = 0; p < points; p++) {
@@ -95,22 +98,29 @@ function draw() {
         p === 0 ? ctx.moveTo(px, py) : ctx.lineTo(px, py);
       }
       ctx.closePath();
-      ctx.fillStyle = colour.outer;
       ctx.fill();
     }
-    for (let s = 0; s <= upto; s++) {
-      ellipsePath(ctx, map, d.centers[2 * s], d.centers[2 * s + 1], d.inner.subarray(4 * s, 4 * s + 4));
-      ctx.fillStyle = colour.inner;
-      ctx.fill();
-    }
+  });
+  last.drawings.forEach((d, i) => {
     ctx.beginPath();
     for (let s = 0; s < d.samples.length; s++) {
       const [px, py] = map(d.centers[2 * s], d.centers[2 * s + 1]);
       s === 0 ? ctx.moveTo(px, py) : ctx.lineTo(px, py);
     }
-    ctx.strokeStyle = colour.line;
+    ctx.strokeStyle = COLOURS[i % COLOURS.length].line;
     ctx.lineWidth = 1;
     ctx.stroke();
+  });
+  last.drawings.forEach((d, i) => {
+    const colour = COLOURS[i % COLOURS.length];
+    ctx.fillStyle = colour.inner;
+    ctx.strokeStyle = colour.inner;
+    ctx.lineWidth = 2;
+    for (let s = 0; s <= upto; s++) {
+      ellipsePath(ctx, map, d.centers[2 * s], d.centers[2 * s + 1], d.inner.subarray(4 * s, 4 * s + 4));
+      ctx.fill();
+      ctx.stroke();
+    }
   });
   const closest = last.closest?.[0]?.sample ?? last.solved?.encounter?.sample;
   if (closest !== undefined && last.drawings[0].samples.includes(closest)) {

@@ -210,7 +210,10 @@ async function readPlot(page) {
 }
 
 async function assertBothAircraftDrawn(page, what) {
-  const plot = await readPlot(page);
+  return assertPlotShowsBothAircraft(await readPlot(page), what);
+}
+
+function assertPlotShowsBothAircraft(plot, what) {
   assert.ok(!plot.error, `${what}: ${plot.error}`);
   assert.ok(plot.width > 0 && plot.height > 0, `${what}: #plot is ${plot.width}x${plot.height}`);
   for (const [name, n] of Object.entries(plot.counts)) {
@@ -320,16 +323,16 @@ describe("the page in www/, in headless Chromium", { timeout: 30 * 60_000 }, () 
         await page.dispatchEvent("#separation", "change");
       });
       await assertReady(page, `after changing #separation to ${wider}`);
-      await assertBothAircraftDrawn(page, "plot after changing the separation");
+      const before = await readPlot(page); // checked below, after the screenshot of the edit
 
       // Move aircraft A's initial centre by +1 m in x: the drawing must move.
-      const before = await readPlot(page);
       const edited = await scenarioText(page);
       assert.ok(Array.isArray(edited.aircraft?.[0]?.initialSet?.center), "quadrotor-pair: aircraft[0].initialSet.center is not an array in #scenario-json");
       edited.aircraft[0].initialSet.center[0] += 1;
       await afterComputation(page, problems, "moving aircraft A by +1 m in x in #scenario-json", EDIT_TIMEOUT, () => page.fill("#scenario-json", JSON.stringify(edited, null, 2)));
       await screenshot(page, "edited.png");
       await assertReady(page, "after moving aircraft A by +1 m");
+      assertPlotShowsBothAircraft(before, "plot after changing the separation");
       const moved = await assertBothAircraftDrawn(page, "plot after moving aircraft A by +1 m");
       assert.notEqual(moved.hash, before.hash, `the plot did not change after moving aircraft A's initial centre by +1 m in x (pixel hash ${moved.hash}; counts before ${JSON.stringify(before.counts)}, after ${JSON.stringify(moved.counts)})`);
       assert.notEqual(moved.hash, loaded.hash, "the plot after the edits is the same as after load");
