@@ -231,19 +231,11 @@ struct AtSample<'a> {
 
 impl AtSample<'_> {
     fn embed(&self, l_pos: &Vector) -> Vector {
-        let mut l = Vector::zeros(self.tube.n);
-        for (k, &axis) in self.aircraft.model.position_axes.iter().enumerate() {
-            l[axis] = l_pos[k];
-        }
-        l
+        self.aircraft.model.embed_position(l_pos.as_slice())
     }
 
     fn position(&self) -> Vector {
-        let c = &self.tube.centers[self.sample] + &self.trim;
-        Vector::from_iterator(
-            self.aircraft.model.position_axes.len(),
-            self.aircraft.model.position_axes.iter().map(|&i| c[i]),
-        )
+        self.aircraft.model.position_of(&(&self.tube.centers[self.sample] + &self.trim))
     }
 
     /// Rigorous upper bound of the world support in position direction `l_pos`.

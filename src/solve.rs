@@ -50,6 +50,13 @@ pub struct Certificate {
     pub pairs: Vec<PairCertificate>,
 }
 
+impl Certificate {
+    /// The least margin over all pairs (m).
+    pub fn min_margin(&self) -> f64 {
+        self.pairs.iter().map(|p| p.min_margin).fold(f64::INFINITY, f64::min)
+    }
+}
+
 /// One attempt of the `k` schedule.
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "camelCase")]
@@ -254,9 +261,19 @@ impl<'a> Planner<'a> {
         }
     }
 
+    /// `+1` if the yielding aircraft is the certificate's first (its directions then point from
+    /// the yielding aircraft to the other, like the constraints'), else `-1`.
+    fn orientation(&self) -> f64 {
+        if self.encounter.yielding == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
     /// Directions from the first aircraft to the second, for the verifier.
     fn hints(&self) -> Vec<Hint> {
-        let sign = if self.encounter.yielding == 0 { 1.0 } else { -1.0 };
+        let sign = self.orientation();
         self.constraints
             .iter()
             .map(|c| Hint { sample: c.sample, direction: Vector::from_column_slice(&c.direction) * sign })
@@ -266,7 +283,7 @@ impl<'a> Planner<'a> {
     /// Adds a constraint at the worst sample of every run of failing samples or intervals, with
     /// the verifier's direction there. Returns how many were added.
     fn add_failures(&mut self, certificate: &PairCertificate) -> Result<usize> {
-        let sign = if self.encounter.yielding == 0 { 1.0 } else { -1.0 };
+        let sign = self.orientation();
         let dim = self.encounter.l_star.len();
         let mut added = 0;
         for sample in worst_of_failing_runs(certificate) {
@@ -433,7 +450,7 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
             part_one: round.synthesis.part_one.clone(),
             part_two: round.synthesis.part_two.clone(),
             certified: certificate.map(|c| c.certified),
-            min_margin: certificate.map(min_margin),
+            min_margin: certificate.map(Certificate::min_margin),
         });
         let done =
             certificate.is_some_and(|c| c.certified) || round.synthesis.part_one.status.is_infeasible();
@@ -475,10 +492,6 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
     };
     let final_tubes = synthesis.finals.clone().zip(last_tubes);
     Ok(SolveRun { report, stages: synthesis.records, initial_tubes: tubes, final_tubes })
-}
-
-fn min_margin(c: &Certificate) -> f64 {
-    c.pairs.iter().map(|p| p.min_margin).fold(f64::INFINITY, f64::min)
 }
 
 fn outcome_of(s: &Synthesis, certificate: Option<&Certificate>) -> SolveOutcome {

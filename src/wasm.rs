@@ -13,7 +13,7 @@ use wasm_bindgen::JsCast;
 use crate::drawing::{draw, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
 use crate::report::{aircraft_reach, reach_report_with_tubes, AircraftReach};
-use crate::scenario::{parse_scenario, prepare, PreparedScenario, Scenario};
+use crate::scenario::{parse_json, parse_scenario, prepare, PreparedScenario, Scenario};
 use crate::solve::{certify, solve as solve_core};
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -308,15 +308,7 @@ struct OwnedTube {
 
 fn project_js(tubes: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let text = json_text(&options, "the options are an object")?;
-    let options: DrawingOptionsJs =
-        serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(&text)).map_err(|e| {
-            let path = e.path().to_string();
-            Error::new(ErrorCode::InvalidField, e.into_inner().to_string()).at(if path == "." {
-                ""
-            } else {
-                &path
-            })
-        })?;
+    let options: DrawingOptionsJs = parse_json(&text)?;
     if !Array::is_array(&tubes) {
         return Err(Error::new(ErrorCode::InvalidField, "tubes must be an array of aircraft tubes"));
     }

@@ -14,7 +14,7 @@ use std::process::ExitCode;
 
 use reachguard::report::{reach_report, ReachReport};
 use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
-use reachguard::solve::{solve, Certificate, SolveReport};
+use reachguard::solve::{solve, SolveReport};
 use reachguard::{Error, ErrorCode};
 
 const USAGE: &str = "usage: reachguard reach FILE [--output OUT] [--summary] \
@@ -94,11 +94,10 @@ fn solve_summary(r: &SolveReport) -> String {
         r.encounter.l_star.iter().map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>(),
         r.method
     );
-    let margin = |c: &Certificate| c.pairs.iter().map(|p| p.min_margin).fold(f64::INFINITY, f64::min);
     out += &format!(
         "initial tubes: certified {} (least margin {:.4} m)\n",
         r.initial.certified,
-        margin(&r.initial)
+        r.initial.min_margin()
     );
     for a in &r.attempts {
         out += &format!(

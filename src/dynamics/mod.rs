@@ -53,6 +53,20 @@ impl LinearizedModel {
         &self.trim_state + &self.trim_rate * t
     }
 
+    /// The state-space vector of a position-space direction (zero off the position axes).
+    pub fn embed_position(&self, l_pos: &[f64]) -> Vector {
+        let mut l = Vector::zeros(self.state_dim());
+        for (&axis, &v) in self.position_axes.iter().zip(l_pos) {
+            l[axis] = v;
+        }
+        l
+    }
+
+    /// The position coordinates of a state.
+    pub fn position_of(&self, x: &Vector) -> Vector {
+        Vector::from_iterator(self.position_axes.len(), self.position_axes.iter().map(|&i| x[i]))
+    }
+
     /// The linear system of the deviation dynamics.
     pub fn system(&self) -> LinearSystem {
         LinearSystem { a: self.a.clone(), b: self.b.clone(), g: self.g.clone() }

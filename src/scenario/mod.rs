@@ -9,7 +9,7 @@ mod build;
 mod parse;
 
 pub use build::{prepare, PreparedAircraft, PreparedScenario};
-pub use parse::{parse_scenario, schema_json};
+pub use parse::{parse_json, parse_scenario, schema_json};
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

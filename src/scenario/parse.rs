@@ -15,8 +15,13 @@ pub fn parse_scenario(text: &str) -> Result<Scenario> {
             format!("the scenario is {} bytes; the limit is {}", text.len(), limits::MAX_INPUT_BYTES),
         ));
     }
+    parse_json(text)
+}
+
+/// Parses any JSON value type, with the same error codes and field paths as scenarios.
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
     let mut de = serde_json::Deserializer::from_str(text);
-    let scenario: Scenario = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let path = match e.path().to_string() {
             // serde_path_to_error writes "." for the root and "?" where a syntax error left no path.
             p if p == "." || p == "?" => String::new(),
@@ -27,7 +32,7 @@ pub fn parse_scenario(text: &str) -> Result<Scenario> {
         err
     })?;
     de.end().map_err(|e| from_json_error(&e))?;
-    Ok(scenario)
+    Ok(value)
 }
 
 fn from_json_error(e: &serde_json::Error) -> Error {

@@ -31,9 +31,8 @@ pub struct Encounter {
 
 /// The nominal world position of aircraft `i` at sample `k`.
 pub fn nominal_position(prepared: &PreparedScenario, tubes: &[ReachTube], i: usize, k: usize) -> Vector {
-    let a = &prepared.aircraft[i];
-    let c = &tubes[i].centers[k] + a.model.trim_at(prepared.grid.time(k));
-    Vector::from_iterator(a.model.position_axes.len(), a.model.position_axes.iter().map(|&axis| c[axis]))
+    let model = &prepared.aircraft[i].model;
+    model.position_of(&(&tubes[i].centers[k] + model.trim_at(prepared.grid.time(k))))
 }
 
 /// Finds the encounter of a two-aircraft scenario from its initial tubes.

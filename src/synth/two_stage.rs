@@ -25,15 +25,6 @@ use crate::linalg::{psd_sqrt, Mat, Vector};
 use crate::reach::ReachTube;
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 
-/// The state-space vector of the position-space direction `l_pos` for `aircraft`.
-pub fn embed(aircraft: &PreparedAircraft, l_pos: &[f64]) -> Vector {
-    let mut l = Vector::zeros(aircraft.model.state_dim());
-    for (k, &axis) in aircraft.model.position_axes.iter().enumerate() {
-        l[axis] = l_pos[k];
-    }
-    l
-}
-
 /// A sample time and direction at which the stages keep the two aircraft apart.
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "camelCase")]
@@ -74,7 +65,7 @@ pub fn part_one_row(
     constraint: &Constraint,
 ) -> Result<MarginRow> {
     let b = &prepared.aircraft[encounter.yielding];
-    let l_b = embed(b, &constraint.direction);
+    let l_b = b.model.embed_position(&constraint.direction);
     let (h, steps) = steps_to(prepared, constraint.sample);
     let support = stage_data(&b.problem, &l_b, h, steps)?;
     let l = Vector::from_column_slice(&constraint.direction);
@@ -96,7 +87,7 @@ pub fn yielding_support_bound(
     yielding_final: &PreparedAircraft,
     constraint: &Constraint,
 ) -> Result<f64> {
-    let l_b = embed(yielding_final, &constraint.direction);
+    let l_b = yielding_final.model.embed_position(&constraint.direction);
     let (h, steps) = steps_to(prepared, constraint.sample);
     let data = support_data(&yielding_final.problem, &l_b, h, steps)?;
     // In B's final coordinates its set is the unit ball: q = 0, Q = I.
@@ -116,7 +107,7 @@ pub fn part_two_support(
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
     let (h, steps) = steps_to(prepared, constraint.sample);
-    stage_data(&a.problem, &embed(a, &towards_b), h, steps)
+    stage_data(&a.problem, &a.model.embed_position(&towards_b), h, steps)
 }
 
 /// Part II's margin row for `constraint` against B's final set:
@@ -130,7 +121,7 @@ pub fn part_two_row(
 ) -> Result<MarginRow> {
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
-    let l_a = embed(a, &towards_b);
+    let l_a = a.model.embed_position(&towards_b);
     let a_constant = a_support.constant + l_a.dot(&a.model.trim_at(prepared.grid.time(constraint.sample)));
     let b_upper = yielding_support_bound(prepared, yielding_final, constraint)?;
     let offset = -a_constant - b_upper - prepared.scenario.separation - constraint.allowance;

@@ -50,20 +50,13 @@ impl<'a> WorldTube<'a> {
 
     /// The state-space vector of a position-space direction.
     pub fn embed(&self, l_pos: &Vector) -> Vector {
-        let mut l = Vector::zeros(self.tube.n);
-        for (k, &axis) in self.aircraft.model.position_axes.iter().enumerate() {
-            l[axis] = l_pos[k];
-        }
-        l
+        self.aircraft.model.embed_position(l_pos.as_slice())
     }
 
     /// The nominal (centre) position at sample `k`, world coordinates.
     pub fn position(&self, k: usize) -> Vector {
-        let c = &self.tube.centers[k] + self.aircraft.model.trim_at(self.tube.grid.time(k));
-        Vector::from_iterator(
-            self.aircraft.model.position_axes.len(),
-            self.aircraft.model.position_axes.iter().map(|&i| c[i]),
-        )
+        let model = &self.aircraft.model;
+        model.position_of(&(&self.tube.centers[k] + model.trim_at(self.tube.grid.time(k))))
     }
 
     /// The interval bound's `growth_k` along position direction `l_pos` (0 at the last sample),

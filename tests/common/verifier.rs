@@ -3,17 +3,9 @@
 
 use super::{Rng, Vector};
 use reachguard::reach::ExactSupport;
-use reachguard::scenario::{PreparedAircraft, PreparedScenario};
+use reachguard::scenario::PreparedScenario;
 use reachguard::solve::compute_tubes;
 use reachguard::verify::WorldTube;
-
-pub fn embed(a: &PreparedAircraft, l_pos: &Vector) -> Vector {
-    let mut l = Vector::zeros(a.model.state_dim());
-    for (k, &axis) in a.model.position_axes.iter().enumerate() {
-        l[axis] = l_pos[k];
-    }
-    l
-}
 
 /// The exact world support of aircraft `i` along position direction `l_pos` at time `t`.
 pub fn exact_world_support(
@@ -24,7 +16,7 @@ pub fn exact_world_support(
     t: f64,
 ) -> f64 {
     let a = &prepared.aircraft[i];
-    let l = embed(a, l_pos);
+    let l = a.model.embed_position(l_pos.as_slice());
     let s = exact.support(&l, t).unwrap();
     s.value + s.error + l.dot(&a.model.trim_at(t))
 }
@@ -48,7 +40,7 @@ pub fn check_scenario(name: &str) {
             } else {
                 rng.unit(dim)
             };
-            let l = embed(a, &l_pos);
+            let l = a.model.embed_position(l_pos.as_slice());
             for j in (0..grid.samples).step_by(7) {
                 let t = grid.time(j);
                 let at_sample = tubes[i].outer_support(&l, j) + l.dot(&a.model.trim_at(t));
