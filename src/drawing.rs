@@ -36,6 +36,19 @@ pub struct TubeArrays<'a> {
     pub internal: &'a [f64],
 }
 
+impl<'a> From<&'a crate::report::AircraftReach> for TubeArrays<'a> {
+    fn from(a: &'a crate::report::AircraftReach) -> Self {
+        TubeArrays {
+            name: &a.name,
+            state_dim: a.state_dim,
+            direction_count: a.direction_count,
+            centers: &a.centers,
+            external: &a.external,
+            internal: &a.internal,
+        }
+    }
+}
+
 /// What to draw.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DrawingOptions {
@@ -189,21 +202,10 @@ mod tests {
         reach_report(&prepare(&s).unwrap()).unwrap()
     }
 
-    fn arrays(a: &crate::report::AircraftReach) -> TubeArrays<'_> {
-        TubeArrays {
-            name: &a.name,
-            state_dim: a.state_dim,
-            direction_count: a.direction_count,
-            centers: &a.centers,
-            external: &a.external,
-            internal: &a.internal,
-        }
-    }
-
     #[test]
     fn outlines_hold_the_inner_sets_and_3d_shapes_nest() {
         let r = report();
-        let tubes: Vec<_> = r.aircraft.iter().map(arrays).collect();
+        let tubes: Vec<_> = r.aircraft.iter().map(TubeArrays::from).collect();
         let flat = draw(&tubes, &DrawingOptions { axes: vec![0, 1], points: 90, stride: 5 }).unwrap();
         assert_eq!(flat[0].samples, vec![0, 5, 10, 15, 20]);
         assert_eq!(flat[0].outer.len(), 5 * 90 * 2);
@@ -225,7 +227,7 @@ mod tests {
     #[test]
     fn bad_requests_are_errors_naming_the_field() {
         let r = report();
-        let tubes: Vec<_> = r.aircraft.iter().map(arrays).collect();
+        let tubes: Vec<_> = r.aircraft.iter().map(TubeArrays::from).collect();
         let bad = |axes: Vec<usize>, points: usize, stride: usize| {
             draw(&tubes, &DrawingOptions { axes, points, stride }).unwrap_err()
         };

@@ -97,3 +97,45 @@ fn cli_solve_rejects_an_unknown_method() {
     let err: serde_json::Value = serde_json::from_slice(&out.stderr).unwrap();
     assert_eq!(err["code"], "invalid_field");
 }
+
+#[test]
+fn cli_draw_gives_projections_before_and_after_synthesis_from_stdin() {
+    use std::io::Write;
+    let text = common::scenario_text("quadrotor-pair");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_reachguard"))
+        .args(["draw", "-", "--solve", "--stride", "20"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["axes"], serde_json::json!([0, 1, 2]));
+    assert_eq!(json["axisNames"], serde_json::json!(["x", "y", "z"]));
+    assert_eq!(json["before"]["certificate"]["certified"], false);
+    assert_eq!(json["after"]["certificate"]["certified"], true);
+    assert_eq!(json["synthesis"]["outcome"], "certified");
+    for stage in ["before", "after"] {
+        let a = &json[stage]["aircraft"][1];
+        assert_eq!(a["samples"].as_array().unwrap().len(), 11, "samples 0, 20, ..., 200");
+        assert_eq!(a["outer"].as_array().unwrap().len(), 11 * 9, "3x3 shapes");
+        assert_eq!(a["centers"].as_array().unwrap().len(), 11 * 3);
+    }
+}
+
+#[test]
+fn cli_draw_rejects_bad_axes_with_a_json_error() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/fixedwing-pair.json");
+    for (axes, path_field) in [("0,x", ""), ("0,0", "axes"), ("0,1,2,3", "axes")] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_reachguard"))
+            .args(["draw", path, "--axes", axes])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "--axes {axes}");
+        let error: serde_json::Value = serde_json::from_slice(&out.stderr).unwrap();
+        assert_eq!(error["path"], path_field, "--axes {axes}: {error}");
+    }
+}

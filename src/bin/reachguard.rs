@@ -4,22 +4,29 @@
 //! reachguard reach FILE [--output OUT] [--summary]   reach tubes as JSON
 //! reachguard solve FILE [--output OUT] [--summary] [--method M] [--export-problems OUT]
 //!                                                     synthesis and certificate as JSON
+//! reachguard draw FILE [--axes I,J[,K]] [--stride N] [--points P] [--solve] [--method M] [--output OUT]
+//!                                                     drawable projections (before and after synthesis)
 //! reachguard validate FILE                            checks a scenario, prints {"valid": true}
 //! reachguard schema                                   the scenario JSON Schema
 //! ```
-//! Invalid input exits with status 2 and a JSON error `{code, message, path}` on stderr.
+//! FILE `-` reads the scenario from standard input. Invalid input exits with status 2 and a JSON error `{code, message, path}` on stderr.
 
 use std::io::Write;
 use std::process::ExitCode;
 
-use reachguard::report::{reach_report, ReachReport};
-use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
-use reachguard::solve::{solve, SolveReport};
+use reachguard::drawing::{draw, AircraftDrawing, DrawingOptions, TubeArrays};
+use reachguard::reach::ReachTube;
+use reachguard::report::{aircraft_reach, reach_report, reach_report_with_tubes, ReachReport};
+use reachguard::scenario::{
+    parse_scenario, prepare, schema_json, PreparedAircraft, PreparedScenario, Scenario,
+};
+use reachguard::solve::{certify, solve, SolveReport};
 use reachguard::{Error, ErrorCode};
 
 const USAGE: &str = "usage: reachguard reach FILE [--output OUT] [--summary] \
 | solve FILE [--output OUT] [--summary] [--method scaledInitialSet|matrixNorm|exactSupport] [--export-problems OUT] \
-| validate FILE | schema";
+| draw FILE [--axes I,J[,K]] [--stride N] [--points P] [--solve] [--method M] [--output OUT] \
+| validate FILE | schema (FILE - reads standard input)";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -54,15 +61,13 @@ fn run(args: &[String]) -> Result<(), Error> {
             }
             Ok(())
         }
+        Some("draw") => {
+            let scenario = scenario_with_flags(args.get(1).ok_or_else(usage)?, args)?;
+            let text = to_json(&drawings(&prepare(&scenario)?, args)?)?;
+            write_out(flag_value(args, "--output").as_deref(), &text)
+        }
         Some("solve") => {
-            let file = args.get(1).ok_or_else(usage)?;
-            let mut scenario = parse_file(file)?;
-            if let Some(method) = flag_value(args, "--method") {
-                scenario.synthesis.method = serde_json::from_value(serde_json::Value::String(method.clone()))
-                    .map_err(|_| {
-                        Error::new(ErrorCode::InvalidField, format!("unknown method {method:?}; {USAGE}"))
-                    })?;
-            }
+            let scenario = scenario_with_flags(args.get(1).ok_or_else(usage)?, args)?;
             let run = solve(&prepare(&scenario)?)?;
             if let Some(path) = flag_value(args, "--export-problems") {
                 let stages: Vec<_> =
@@ -83,6 +88,98 @@ fn run(args: &[String]) -> Result<(), Error> {
         }
         _ => Err(usage()),
     }
+}
+
+/// The scenario of `file` with `--method` applied.
+fn scenario_with_flags(file: &str, args: &[String]) -> Result<Scenario, Error> {
+    let mut scenario = parse_file(file)?;
+    if let Some(method) = flag_value(args, "--method") {
+        scenario.synthesis.method = serde_json::from_value(serde_json::Value::String(method.clone()))
+            .map_err(|_| {
+                Error::new(ErrorCode::InvalidField, format!("unknown method {method:?}; {USAGE}"))
+            })?;
+    }
+    Ok(scenario)
+}
+
+/// `draw`'s options from the flags; the axes default to the first aircraft's position axes.
+fn drawing_options(prepared: &PreparedScenario, args: &[String]) -> Result<DrawingOptions, Error> {
+    let number = |flag: &str, default: usize| -> Result<usize, Error> {
+        flag_value(args, flag).map_or(Ok(default), |v| {
+            v.parse().map_err(|_| {
+                Error::new(ErrorCode::InvalidField, format!("{flag} takes a whole number, not {v:?}"))
+            })
+        })
+    };
+    let axes = match flag_value(args, "--axes") {
+        Some(list) => {
+            list.split(',').map(|v| v.trim().parse()).collect::<Result<Vec<usize>, _>>().map_err(|_| {
+                Error::new(ErrorCode::InvalidField, format!("--axes takes I,J or I,J,K, not {list:?}"))
+            })?
+        }
+        None => prepared.aircraft[0].model.position_axes.clone(),
+    };
+    Ok(DrawingOptions { axes, points: number("--points", 72)?, stride: number("--stride", 1)? })
+}
+
+fn drawings_of(
+    aircraft: &[PreparedAircraft],
+    tubes: &[ReachTube],
+    times: &[f64],
+    options: &DrawingOptions,
+) -> Result<Vec<AircraftDrawing>, Error> {
+    let reports: Vec<_> = aircraft.iter().zip(tubes).map(|(a, t)| aircraft_reach(a, t, times)).collect();
+    draw(&reports.iter().map(TubeArrays::from).collect::<Vec<_>>(), options)
+}
+
+/// `draw`: the projected tubes and certificate of the original control sets ("before") and,
+/// with `--solve`, of the synthesised ones ("after") with the synthesis outcome.
+fn drawings(prepared: &PreparedScenario, args: &[String]) -> Result<serde_json::Value, Error> {
+    let options = drawing_options(prepared, args)?;
+    let times = prepared.grid.times();
+    let separation = prepared.scenario.separation;
+    let (report, tubes) = reach_report_with_tubes(prepared)?;
+    let before_drawings = drawings_of(&prepared.aircraft, &tubes, &times, &options)?;
+    let (before_certificate, after, synthesis) = if args.iter().any(|a| a == "--solve") {
+        let run = solve(prepared)?;
+        let after = match &run.final_tubes {
+            Some((aircraft, tubes)) => serde_json::json!({
+                "certificate": run.report.final_certificate,
+                "aircraft": drawings_of(aircraft, tubes, &times, &options)?,
+            }),
+            None => serde_json::Value::Null,
+        };
+        let r = &run.report;
+        let synthesis = serde_json::json!({
+            "outcome": r.outcome, "certified": r.certified, "k": r.k, "method": r.method,
+            "roles": r.roles, "encounter": r.encounter, "attempts": r.attempts, "controlSets": r.control_sets,
+        });
+        (serde_json::to_value(&r.initial).map_err(serialisation)?, after, synthesis)
+    } else {
+        let certificate = certify(&prepared.aircraft, &tubes, separation, &[])?;
+        (
+            serde_json::to_value(&certificate).map_err(serialisation)?,
+            serde_json::Value::Null,
+            serde_json::Value::Null,
+        )
+    };
+    let names = &prepared.aircraft[0].model.state_names;
+    Ok(serde_json::json!({
+        "engine": report.engine,
+        "scenario": report.scenario,
+        "times": times,
+        "separation": separation,
+        "axes": options.axes,
+        "axisNames": options.axes.iter().map(|&a| names.get(a).cloned().unwrap_or_default()).collect::<Vec<_>>(),
+        "closest": report.closest,
+        "before": { "certificate": before_certificate, "aircraft": before_drawings },
+        "after": after,
+        "synthesis": synthesis,
+    }))
+}
+
+fn serialisation(e: serde_json::Error) -> Error {
+    Error::new(ErrorCode::Numerical, format!("cannot serialise the result: {e}"))
 }
 
 fn solve_summary(r: &SolveReport) -> String {
@@ -126,8 +223,9 @@ fn flag_value(args: &[String], flag: &str) -> Option<String> {
 }
 
 fn parse_file(file: &str) -> Result<Scenario, Error> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: {e}")))?;
+    let read =
+        if file == "-" { std::io::read_to_string(std::io::stdin()) } else { std::fs::read_to_string(file) };
+    let text = read.map_err(|e| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: {e}")))?;
     parse_scenario(&text)
 }
 
@@ -136,9 +234,7 @@ fn load(file: &str) -> Result<PreparedScenario, Error> {
 }
 
 fn to_json<T: serde::Serialize>(report: &T) -> Result<String, Error> {
-    serde_json::to_string(report)
-        .map(|s| s + "\n")
-        .map_err(|e| Error::new(ErrorCode::Numerical, format!("cannot serialise the result: {e}")))
+    serde_json::to_string(report).map(|s| s + "\n").map_err(serialisation)
 }
 
 fn summary(report: &ReachReport) -> String {
