@@ -40,6 +40,10 @@ pub const MAX_ROUNDS: usize = 12;
 /// Most constraints `(t_j, l_j)` the rounds may add up to.
 pub const MAX_CONSTRAINTS: usize = 48;
 
+/// Added to a known constraint's allowance beyond the verifier's shortfall there (m), so the
+/// next round clears it rather than meeting it exactly.
+const SHORTFALL_SLACK: f64 = 1e-4;
+
 /// The certificate of a set of tubes: every pair.
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "camelCase")]
@@ -282,26 +286,29 @@ impl<'a> Planner<'a> {
 
     /// Adds a constraint at the worst sample of every run of failing samples or intervals, with
     /// the verifier's direction there. Returns how many were added.
+    /// Adds a constraint at the worst sample of each failing run; where that constraint is
+    /// already in use (the verifier's bounds are looser than the stage's exact support), raises
+    /// its allowance by the shortfall instead. Returns how many constraints were added or raised.
     fn add_failures(&mut self, certificate: &PairCertificate) -> Result<usize> {
         let sign = self.orientation();
         let dim = self.encounter.l_star.len();
-        let mut added = 0;
+        let mut changed = 0;
         for sample in worst_of_failing_runs(certificate) {
-            if self.constraints.len() >= MAX_CONSTRAINTS {
-                break;
-            }
             let direction: Vec<f64> =
                 certificate.directions[sample * dim..(sample + 1) * dim].iter().map(|v| v * sign).collect();
-            let known = self.constraints.iter().any(|c| {
+            let known = self.constraints.iter_mut().find(|c| {
                 c.sample == sample
                     && c.direction.iter().zip(&direction).map(|(x, y)| x * y).sum::<f64>() > 0.999
             });
-            if !known {
+            if let Some(c) = known {
+                c.allowance += -margin_at(certificate, sample) + SHORTFALL_SLACK;
+                changed += 1;
+            } else if self.constraints.len() < MAX_CONSTRAINTS {
                 self.add(Constraint { sample, direction, allowance: 0.0 })?;
-                added += 1;
+                changed += 1;
             }
         }
-        Ok(added)
+        Ok(changed)
     }
 
     fn synthesise(&self, k: f64) -> Result<Synthesis> {
@@ -347,16 +354,20 @@ impl<'a> Planner<'a> {
 
 /// Per run of consecutive samples whose margin or following interval fails, the sample with the
 /// least margin (sample 0 excluded: the initial sets are given).
+/// The least of the margins at sample `j` and over the interval that starts there (which the
+/// allowance of a constraint at `j` covers), `-inf` if NaN.
+fn margin_at(c: &PairCertificate, j: usize) -> f64 {
+    let interval = c.interval_margins.get(j).copied().unwrap_or(f64::INFINITY);
+    let m = c.sample_margins[j].min(interval);
+    if m.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        m
+    }
+}
+
 fn worst_of_failing_runs(c: &PairCertificate) -> Vec<usize> {
-    let worst_at = |j: usize| {
-        let interval = c.interval_margins.get(j).copied().unwrap_or(f64::INFINITY);
-        let m = c.sample_margins[j].min(interval);
-        if m.is_nan() {
-            f64::NEG_INFINITY
-        } else {
-            m
-        }
-    };
+    let worst_at = |j: usize| margin_at(c, j);
     let mut picks = Vec::new();
     let mut run: Option<(usize, f64)> = None;
     for j in 1..c.sample_margins.len() {

@@ -56,7 +56,8 @@ export interface Scenario {
   substeps?: number;
   /** Required distance (m). */
   separation: number;
-  directions?: { count?: number; vectors?: number[][] };
+  /** Default directions (`count`, default 30) or explicit `vectors`, given at the end of the window (`anchor: "end"`, default) or at its start. */
+  directions?: { count?: number; vectors?: number[][]; anchor?: "start" | "end" };
   synthesis?: SynthesisOptions;
   aircraft: AircraftSpec[];
 }

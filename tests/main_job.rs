@@ -139,3 +139,43 @@ fn cli_draw_rejects_bad_axes_with_a_json_error() {
         assert_eq!(error["path"], path_field, "--axes {axes}: {error}");
     }
 }
+
+/// Directions anchored at the end of the window (the default) keep the drawn outer sets close
+/// to the inner ones over the whole window; anchored at the start they collapse onto the fastest
+/// mode of the stable fixed-wing model, and the outline at the end is about 100x too wide.
+#[test]
+fn drawn_outer_sets_stay_close_to_the_inner_ones_with_end_anchored_directions() {
+    use reachguard::drawing::{draw, DrawingOptions, TubeArrays};
+    use reachguard::report::reach_report;
+    use reachguard::scenario::{prepare, DirectionAnchor};
+    let widest_ratio = |anchor: DirectionAnchor, name: &str| {
+        let mut scenario = common::scenario(name).scenario;
+        scenario.directions.anchor = anchor;
+        let report = reach_report(&prepare(&scenario).unwrap()).unwrap();
+        let tubes: Vec<_> = report.aircraft.iter().map(TubeArrays::from).collect();
+        let points = 72;
+        let drawings = draw(&tubes, &DrawingOptions { axes: vec![0, 1], points, stride: 10 }).unwrap();
+        let mut worst: f64 = 0.0;
+        for d in &drawings {
+            for s in 1..d.samples.len() {
+                for axis in 0..2 {
+                    let coords = (0..points).map(|p| d.outer[(s * points + p) * 2 + axis]);
+                    let (lo, hi) =
+                        coords.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+                    let inner_width = 2.0 * d.inner[4 * s + 3 * axis].sqrt();
+                    worst = worst.max((hi - lo) / inner_width);
+                }
+            }
+        }
+        worst
+    };
+    for name in ["quadrotor-pair", "fixedwing-pair"] {
+        let end = widest_ratio(DirectionAnchor::End, name);
+        assert!(end < 4.0, "{name}: an outer outline is {end:.1}x as wide as the inner ellipse");
+    }
+    let start = widest_ratio(DirectionAnchor::Start, "fixedwing-pair");
+    assert!(
+        start > 50.0,
+        "fixed-wing with start-anchored directions: {start:.1}x (the reason for the default)"
+    );
+}

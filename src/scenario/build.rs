@@ -1,7 +1,8 @@
 //! Validation of a parsed [`Scenario`] into models and reach problems. Every check names the
 //! offending field, and all limits are checked before any heavy work.
 
-use super::{AircraftSpec, DirectionSpec, MatrixSpec, ModelSpec, Scenario, SetSpec};
+use super::{AircraftSpec, DirectionAnchor, DirectionSpec, MatrixSpec, ModelSpec, Scenario, SetSpec};
+use crate::dynamics::discretize::expm;
 use crate::dynamics::fixedwing::{cruise_model, AerosondeParams};
 use crate::dynamics::quadrotor::{hover_model, QuadrotorParams};
 use crate::dynamics::{numbered_names, LinearizedModel};
@@ -59,8 +60,13 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedScenario> {
         .map(|(i, a)| {
             let aircraft = prepare_aircraft(a).map_err(|e| e.at(&format!("[{i}]")).at("aircraft"))?;
             // Directions are one top-level field shared by all aircraft; errors name it there.
-            let directions = build_directions(&scenario.directions, aircraft.model.state_dim())
+            let given = build_directions(&scenario.directions, aircraft.model.state_dim())
                 .map_err(|e| e.at("directions"))?;
+            let directions = match scenario.directions.anchor {
+                DirectionAnchor::Start => given,
+                DirectionAnchor::End => directions_at_start(given, &aircraft.problem.a, &grid)
+                    .map_err(|e| e.at("directions.anchor"))?,
+            };
             Ok(PreparedAircraft { directions, ..aircraft })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -440,6 +446,29 @@ fn build_directions(spec: &DirectionSpec, n: usize) -> Result<Vec<Vector>> {
             Ok(default_directions(n, count))
         }
     }
+}
+
+/// The initial directions `l0 = e^{A' T} l` of directions `l` given at the end `T` of the grid,
+/// normalised after every sample step so that no growth of `e^{A' T}` can overflow.
+fn directions_at_start(at_end: Vec<Vector>, a: &Mat, grid: &TimeGrid) -> Result<Vec<Vector>> {
+    let step_transpose = expm(a, grid.sample_step())?.transpose();
+    at_end
+        .into_iter()
+        .map(|mut l| {
+            for _ in 0..grid.samples {
+                l = &step_transpose * l;
+                let norm = l.norm();
+                if !(norm.is_finite() && norm > 0.0) {
+                    return Err(Error::new(
+                        ErrorCode::Numerical,
+                        "the directions cannot be carried back from the end of the window; use anchor \"start\"",
+                    ));
+                }
+                l /= norm;
+            }
+            Ok(l)
+        })
+        .collect()
 }
 
 fn checked_direction(v: &[f64], n: usize) -> Result<Vector> {

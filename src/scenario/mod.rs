@@ -54,9 +54,27 @@ pub struct DirectionSpec {
     /// Number of deterministic, well-spread directions (default 30). Ignored when `vectors` is set.
     #[serde(default)]
     pub count: Option<usize>,
-    /// Explicit initial directions (each of the state dimension, non-zero), used for every aircraft.
+    /// Explicit directions (each of the state dimension, non-zero), used for every aircraft, at
+    /// the time `anchor` says.
     #[serde(default)]
     pub vectors: Option<Vec<Vec<f64>>>,
+    /// When the directions hold (default `end`).
+    #[serde(default)]
+    pub anchor: DirectionAnchor,
+}
+
+/// The time at which the directions `l` of the approximations are given; each approximation is
+/// tight along its direction's good curve `l(t)` at every time, and exactly along `l` at the anchor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema, Default)]
+#[serde(rename_all = "camelCase")]
+pub enum DirectionAnchor {
+    /// At `t = 0`, as in the Ellipsoidal Toolbox. For stable models every good curve turns
+    /// towards the fastest mode, so the outer sets grow loose in position over a long window.
+    Start,
+    /// At the end of the window: the initial directions are `l0 = e^{A' T} l`. Good curves then
+    /// keep their position components, and the outer sets stay tight in position throughout.
+    #[default]
+    End,
 }
 
 /// The synthesis method of Part I (DESIGN.md §3).
