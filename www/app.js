@@ -1,145 +1,185 @@
-// The page: loads a scenario, asks the worker for tubes (reach) or a synthesis (solve), and
-// draws the projected tubes. No engine logic here: geometry comes from the package's project().
-const COLOURS = [
-  { outer: "#f4a6a6", inner: "#d62728", line: "#7f1010" },
-  { outer: "#9ecae1", inner: "#1f77b4", line: "#0b3c66" },
-];
+// The page: keeps the scenario JSON (the one source of truth; the controls edit it), asks the
+// worker for tubes ("reach") or a synthesis ("solve"), and draws the chosen view. No engine logic
+// here: the sets come from the package's project(), the certificate from the engine.
+import { drawPlane, draw3d, drawControlSets } from "./render.js";
+import { SvgContext } from "./svg.js";
+import { encodeState, decodeState } from "./share.js";
+
 const $ = (id) => document.getElementById(id);
-const worker = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
-let requestId = 0;
-let last = null; // the last reply drawn
-const api = { computations: 0, timings: [] };
+const BUILT_IN = ["quadrotor-pair", "fixedwing-pair"];
+const HIT_RADIUS = 12; // px around a start point that starts a drag
+const KEY_STEP = 0.02; // of the plot's width, per arrow key
+const TURN_STEP = 0.1; // rad per arrow key in 3-D
+const EDIT_DEBOUNCE_MS = 150;
+
+const state = {
+  mode: "reach", // what edits recompute: the original tubes, or the synthesis
+  view: "plane",
+  show: "after",
+  camera: { yaw: -0.6, pitch: 0.9 },
+  reply: null,
+  selected: 0, // the aircraft the arrow keys move
+  drag: null,
+  bounds: null, // the plane view's world bounds, kept after a drag so the view does not jump
+  frames: [],
+};
+const api = { computations: 0, timings: [], state };
 window.__reachguard = api;
 
-function request(kind) {
-  const id = ++requestId;
+// ---- The worker: one computation at a time; while it runs, only the newest request waits.
+
+const worker = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+let lastId = 0;
+let busy = false;
+let queued = null;
+const exports = new Map(); // id -> resolve, for downloads
+
+function post(message) {
+  busy = true;
+  worker.postMessage(message);
+}
+
+function send(message) {
+  message.id = ++lastId;
+  performance.mark(`edit-${message.id}`);
   document.body.dataset.state = "computing";
-  performance.mark(`edit-${id}`);
-  worker.postMessage({ id, kind, scenario: $("scenario-json").value });
-  return id;
+  if (busy) queued = message;
+  else post(message);
+}
+
+function compute() {
+  send({ kind: state.mode, scenario: $("scenario-json").value, views: [state.view] });
+}
+
+function reproject() {
+  send({ kind: "project", views: [state.view] });
+}
+
+function exportResult() {
+  const id = ++lastId;
+  return new Promise((resolve, reject) => {
+    exports.set(id, { resolve, reject });
+    worker.postMessage({ id, kind: "export" });
+  });
 }
 
 worker.onmessage = ({ data }) => {
-  if (data.id !== requestId) return; // a newer edit is on its way
-  api.computations += 1;
+  if (exports.has(data.id)) {
+    const { resolve, reject } = exports.get(data.id);
+    exports.delete(data.id);
+    data.ok ? resolve(data.reply.text) : reject(new Error(data.error.message));
+    return;
+  }
+  busy = false;
+  const newer = queued;
+  queued = null;
+  if (newer) post(newer);
+  // A reply overtaken by a newer request is still drawn (a drag shows progress), but the page
+  // stays "computing" until the newest one is in.
+  received(data, !newer);
+};
+
+function received(data, final) {
+  if (final) api.computations += 1;
   if (!data.ok) {
+    if (!final) return;
     const { code, message, path } = data.error;
     $("error").textContent = `${code}: ${message}${path ? ` (at ${path})` : ""}`;
     document.body.dataset.state = "error";
     return;
   }
   $("error").textContent = "";
-  last = data.reply;
+  const reply = data.reply;
+  state.reply = reply;
   const slider = $("time");
-  const max = String(last.drawings[0].samples.length - 1);
-  // A new grid or a solve shows the whole tube; an edit keeps the chosen time.
-  if (slider.max !== max || last.kind === "solve") {
+  const max = String(reply.before.plane[0].samples.length - 1);
+  // A new grid or the first solve shows the tube up to the closest time (the paper's view of
+  // the encounter); an edit keeps the chosen time.
+  if (slider.max !== max || (reply.kind === "solve" && state.lastKind !== "solve")) {
     slider.max = max;
-    slider.value = max;
+    const closest = reply.before.plane[0].samples.indexOf(reply.closest?.[0]?.sample ?? reply.solved?.encounter?.sample);
+    slider.value = String(closest >= 0 ? closest : max);
   }
-  draw();
+  state.lastKind = reply.kind;
+  $("show-choice").disabled = !reply.after;
+  render();
   report();
+  if (!final) return;
   performance.mark(`drawn-${data.id}`);
   const m = performance.measure(`edit-to-redraw-${data.id}`, `edit-${data.id}`, `drawn-${data.id}`);
-  api.timings.push({ kind: last.kind, totalMs: m.duration, computeMs: last.computeMs });
+  api.timings.push({ kind: reply.kind, view: state.view, totalMs: m.duration, computeMs: reply.computeMs });
   document.body.dataset.state = "ready";
-};
-
-/** World bounds of everything drawn, padded, with equal scales on both axes. */
-function frame(canvas) {
-  let [x0, x1, y0, y1] = [Infinity, -Infinity, Infinity, -Infinity];
-  for (const d of last.drawings) {
-    for (let i = 0; i < d.outer.length; i += 2) {
-      x0 = Math.min(x0, d.outer[i]); x1 = Math.max(x1, d.outer[i]);
-      y0 = Math.min(y0, d.outer[i + 1]); y1 = Math.max(y1, d.outer[i + 1]);
-    }
-  }
-  const pad = 0.05 * Math.max(x1 - x0, y1 - y0, 1e-9);
-  [x0, x1, y0, y1] = [x0 - pad, x1 + pad, y0 - pad, y1 + pad];
-  const scale = Math.min(canvas.width / (x1 - x0), canvas.height / (y1 - y0));
-  const ox = (canvas.width - scale * (x1 - x0)) / 2, oy = (canvas.height - scale * (y1 - y0)) / 2;
-  return { map: (x, y) => [ox + scale * (x - x0), canvas.height - (oy + scale * (y - y0))], scale };
+  scheduleUrlUpdate();
 }
 
-/** Boundary of E(c, M) for a 2x2 column-major M. */
-function ellipsePath(ctx, map, cx, cy, m) {
-  const [a, b, d] = [m[0], 0.5 * (m[1] + m[2]), m[3]];
-  const mean = (a + d) / 2, diff = Math.hypot((a - d) / 2, b);
-  const l1 = Math.max(mean + diff, 0), l2 = Math.max(mean - diff, 0);
-  const theta = 0.5 * Math.atan2(2 * b, a - d);
-  ctx.beginPath();
-  for (let i = 0; i <= 48; i++) {
-    const t = (2 * Math.PI * i) / 48;
-    const u = Math.sqrt(l1) * Math.cos(t), v = Math.sqrt(l2) * Math.sin(t);
-    const [px, py] = map(cx + u * Math.cos(theta) - v * Math.sin(theta), cy + u * Math.sin(theta) + v * Math.cos(theta));
-    i === 0 ? ctx.moveTo(px, py) : ctx.lineTo(px, py);
-  }
-  ctx.closePath();
+// ---- Drawing.
+
+function panels(reply) {
+  if (!reply.after) return [{ title: reply.kind === "solve" ? "original control sets (synthesis failed)" : "original control sets", side: reply.before }];
+  const before = { title: "before: original control sets", side: reply.before };
+  const after = { title: "after: synthesised control sets", side: reply.after };
+  return { before: [before], after: [after], compare: [before, after] }[state.show];
 }
 
-function draw() {
-  const canvas = $("plot");
-  const ctx = canvas.getContext("2d");
-  ctx.fillStyle = "#ffffff";
-  ctx.fillRect(0, 0, canvas.width, canvas.height);
-  if (!last) return;
-  const { map } = frame(canvas);
+/** Start points of the aircraft (world, plotted axes): sample 0 of the drawn tubes, or the drag. */
+function starts(side) {
+  return side.plane.map((d, i) => (state.drag?.aircraft === i ? state.drag.pos : [d.centers[0], d.centers[1]]));
+}
+
+function scene(reply) {
+  const shown = panels(reply);
   const upto = Number($("time").value);
-  const points = 72;
-  // Both outer tubes first, then the nominal paths, then both inner tubes on top, so that no
-  // aircraft's outer set hides the other's inner set. Inner sets get an outline as well: on the
-  // fixed-wing scenario they are a few pixels wide at this scale.
-  last.drawings.forEach((d, i) => {
-    ctx.fillStyle = COLOURS[i % COLOURS.length].outer;
-    for (let s = 0; s <= upto; s++) {
-      ctx.beginPath();
-      for (let p = 0; p < points; p++) {
-        const [px, py] = map(d.outer[(s * points + p) * 2], d.outer[(s * points + p) * 2 + 1]);
-        p === 0 ? ctx.moveTo(px, py) : ctx.lineTo(px, py);
-      }
-      ctx.closePath();
-      ctx.fill();
+  const samples = reply.before.plane[0].samples;
+  return {
+    panels: shown,
+    upto,
+    uptoSample: samples[Math.min(upto, samples.length - 1)],
+    closest: reply.closest?.[0]?.sample ?? reply.solved?.encounter?.sample,
+    separation: reply.separation,
+    starts: starts(shown[0].side),
+    selected: state.selected,
+    axisNames: reply.axisNames,
+    times: reply.times,
+    camera: state.camera,
+    controlSets: reply.controlSets,
+    bounds: state.bounds,
+  };
+}
+
+/** Draws the current view on `ctx` (the canvas, or an SVG recorder); returns the panel frames. */
+function paint(ctx, width, height) {
+  const reply = state.reply;
+  const s = scene(reply);
+  if (state.view === "3d") {
+    if (reply.positionAxes.length >= 3 && s.panels.some((p) => !p.side.solid)) {
+      reproject(); // the 3-D shapes are projected on demand
+      return [];
     }
-  });
-  last.drawings.forEach((d, i) => {
-    ctx.beginPath();
-    for (let s = 0; s < d.samples.length; s++) {
-      const [px, py] = map(d.centers[2 * s], d.centers[2 * s + 1]);
-      s === 0 ? ctx.moveTo(px, py) : ctx.lineTo(px, py);
-    }
-    ctx.strokeStyle = COLOURS[i % COLOURS.length].line;
-    ctx.lineWidth = 1;
-    ctx.stroke();
-  });
-  last.drawings.forEach((d, i) => {
-    const colour = COLOURS[i % COLOURS.length];
-    ctx.fillStyle = colour.inner;
-    ctx.strokeStyle = colour.inner;
-    ctx.lineWidth = 2;
-    for (let s = 0; s <= upto; s++) {
-      ellipsePath(ctx, map, d.centers[2 * s], d.centers[2 * s + 1], d.inner.subarray(4 * s, 4 * s + 4));
-      ctx.fill();
-      ctx.stroke();
-    }
-  });
-  const closest = last.closest?.[0]?.sample ?? last.solved?.encounter?.sample;
-  if (closest !== undefined && last.drawings[0].samples.includes(closest)) {
-    const s = last.drawings[0].samples.indexOf(closest);
-    const d = last.drawings[0];
-    const [cx, cy] = map(d.centers[2 * s], d.centers[2 * s + 1]);
-    const [ex] = map(d.centers[2 * s] + last.separation, d.centers[2 * s + 1]);
-    ctx.setLineDash([6, 4]);
-    ctx.beginPath();
-    ctx.arc(cx, cy, Math.abs(ex - cx), 0, 2 * Math.PI);
-    ctx.strokeStyle = "#444";
-    ctx.stroke();
-    ctx.setLineDash([]);
+    return draw3d(ctx, width, height, s);
   }
-  $("time-label").textContent = `t = ${last.times[last.drawings[0].samples[upto]].toFixed(2)} s`;
+  if (state.view === "controls") return drawControlSets(ctx, width, height, s);
+  return drawPlane(ctx, width, height, s);
+}
+
+function render() {
+  if (!state.reply) return;
+  const canvas = $("plot");
+  state.frames = paint(canvas.getContext("2d"), canvas.width, canvas.height);
+  const t = state.reply.times[state.reply.before.plane[0].samples[Number($("time").value)]];
+  $("time-label").textContent = `t = ${t.toFixed(2)} s`;
+  const label = { plane: `Reach tubes projected on the ${state.reply.axisNames.slice(0, 2).join("–")} plane`, "3d": "Reach tubes in 3-D", controls: "Original and synthesised control sets, projected on pairs of inputs" }[state.view];
+  canvas.setAttribute("aria-label", label);
+}
+
+// ---- The certificate panel.
+
+function shownCertificate(reply) {
+  return reply.after && state.show !== "before" ? reply.after.certificate : reply.before.certificate;
 }
 
 function report() {
-  const c = last.certificate;
+  const reply = state.reply;
+  const c = shownCertificate(reply);
   const pair = c?.pairs?.[0];
   const box = $("certificate");
   box.textContent = c?.certified ? "certified" : "not certified";
@@ -149,64 +189,299 @@ function report() {
     lines.push(`least margin ${pair.minMargin.toFixed(3)} m at t = ${pair.minMarginTime.toFixed(2)} s (${pair.minMarginAt})`);
     lines.push(`${pair.failedSamples} samples and ${pair.failedIntervals} intervals fail`);
   }
-  const s = last.solved;
+  const s = reply.solved;
   if (s) {
-    lines.push(`outcome: ${s.outcome.replaceAll("_", " ")}; k = ${s.k.toPrecision(3)}; method ${s.method}`);
+    lines.push(`outcome: ${s.outcome.replaceAll("_", " ")}; k = ${s.k.toPrecision(3)}; method ${s.method}; ${s.roles[0]} yields`);
     for (const a of s.attempts) {
       lines.push(`k = ${a.k.toPrecision(3)}: part I ${a.partOne.status}, part II ${a.partTwo.status}${a.certified === null ? "" : a.certified ? ", certified" : ", not certified"}`);
     }
     for (const set of s.controlSets) lines.push(`${set.name}: control set volume x ${Math.exp(set.logVolumeRatio).toPrecision(3)}`);
-    if (s.outcome === "part_two_failed") lines.push("The other aircraft cannot keep the separation inside its control set, even after the yielding one gave way (every k tried).");
-    if (s.outcome === "part_one_failed") lines.push("The yielding aircraft cannot keep away from the other's nominal path inside its control set.");
+    if (s.outcome === "part_two_failed") lines.push(`${s.roles[1]} cannot keep the separation inside its control set, even after ${s.roles[0]} gave way (every k tried).`);
+    if (s.outcome === "part_one_failed") lines.push(`${s.roles[0]} cannot keep away from ${s.roles[1]}'s nominal path inside its control set (every k tried).`);
+    if (s.outcome === "not_certified") lines.push("Control sets were found, but the verifier could not certify the separation over the whole horizon.");
   } else {
     lines.push("Tubes of the original control sets. Press Solve to synthesise smaller ones.");
   }
-  lines.push(`computed in ${last.computeMs.toFixed(0)} ms`);
+  lines.push(`computed in ${reply.computeMs.toFixed(0)} ms`);
   $("details").textContent = lines.join("\n");
 }
 
-async function load(name) {
-  const text = await (await fetch(new URL(`../scenarios/${name}.json`, import.meta.url))).text();
-  $("scenario-json").value = text;
-  $("separation").value = String(JSON.parse(text).separation);
-  $("scenario-select").value = name;
-  request("reach");
+// ---- The scenario JSON and the controls that edit it.
+
+function parsedScenario() {
+  try {
+    return JSON.parse($("scenario-json").value);
+  } catch {
+    return null;
+  }
 }
 
-let timer = null;
-$("scenario-json").addEventListener("input", () => {
-  clearTimeout(timer);
-  timer = setTimeout(() => request("reach"), 150);
-});
-$("separation").addEventListener("change", () => {
-  try {
-    const s = JSON.parse($("scenario-json").value);
-    s.separation = Number($("separation").value);
-    $("scenario-json").value = JSON.stringify(s, null, 2);
-  } catch {
-    // The JSON is being edited; the engine reports the problem.
+function syncControls() {
+  const s = parsedScenario();
+  if (!s) return;
+  $("separation").value = String(s.separation ?? "");
+  $("k").value = String(s.synthesis?.k ?? 1);
+  $("method").value = s.synthesis?.method ?? "exactSupport";
+  $("directions").value = String(s.directions?.count ?? 30);
+  const names = (s.aircraft ?? []).map((a) => a.name);
+  const yielding = $("yielding");
+  if ([...yielding.options].map((o) => o.value).join() !== names.join()) {
+    yielding.replaceChildren(...names.map((n) => new Option(n, n)));
   }
-  request("reach");
+  yielding.value = s.synthesis?.yielding ?? names[1] ?? "";
+}
+
+/** Applies `change` to the scenario JSON and recomputes; the engine reports malformed JSON. */
+function editScenario(change) {
+  const s = parsedScenario();
+  if (s) {
+    change(s);
+    $("scenario-json").value = JSON.stringify(s, null, 2);
+    syncControls();
+  }
+  compute();
+}
+
+const round = (v) => Math.round(v * 1e4) / 1e4;
+
+/** Moves aircraft `i`'s start by `(dx, dy)` metres along the plotted axes. */
+function moveStart(i, dx, dy) {
+  const axes = state.reply.positionAxes;
+  editScenario((s) => {
+    const a = s.aircraft?.[i];
+    if (!a) return;
+    if (Array.isArray(a.model?.start)) {
+      a.model.start = [round(a.model.start[0] + dx), round(a.model.start[1] + dy)];
+    } else if (Array.isArray(a.initialSet?.center)) {
+      a.initialSet.center[axes[0]] = round(a.initialSet.center[axes[0]] + dx);
+      a.initialSet.center[axes[1]] = round(a.initialSet.center[axes[1]] + dy);
+    }
+  });
+}
+
+function numberControl(id, apply) {
+  $(id).addEventListener("change", () => {
+    const v = Number($(id).value);
+    editScenario((s) => apply(s, $(id).value === "" || !Number.isFinite(v) ? $(id).value : v));
+  });
+}
+
+numberControl("separation", (s, v) => { s.separation = v; });
+numberControl("k", (s, v) => { s.synthesis = { ...s.synthesis, k: v }; });
+numberControl("directions", (s, v) => { s.directions = { ...s.directions, count: v }; delete s.directions.vectors; });
+$("method").addEventListener("change", () => editScenario((s) => { s.synthesis = { ...s.synthesis, method: $("method").value }; }));
+$("yielding").addEventListener("change", () => editScenario((s) => { s.synthesis = { ...s.synthesis, yielding: $("yielding").value }; }));
+
+let editTimer = null;
+$("scenario-json").addEventListener("input", () => {
+  clearTimeout(editTimer);
+  editTimer = setTimeout(() => {
+    syncControls();
+    markCustom();
+    compute();
+  }, EDIT_DEBOUNCE_MS);
 });
+
+function markCustom() {
+  const name = parsedScenario()?.name;
+  $("scenario-select").value = BUILT_IN.includes(name) ? name : "custom";
+}
+
 $("scenario-select").addEventListener("change", () => {
+  if ($("scenario-select").value === "custom") return;
   const url = new URL(location.href);
   url.searchParams.set("scenario", $("scenario-select").value);
+  url.hash = "";
   history.replaceState(null, "", url);
-  load($("scenario-select").value);
+  loadBuiltIn($("scenario-select").value);
 });
-$("solve").addEventListener("click", () => request("solve"));
-$("time").addEventListener("input", draw);
+
+$("solve").addEventListener("click", () => { state.mode = "solve"; state.show = "after"; state.bounds = null; checkRadio("show", "after"); compute(); });
+$("reach").addEventListener("click", () => { state.mode = "reach"; state.bounds = null; compute(); });
+// A double click fits the plane view to the tubes again after a drag.
+$("plot").addEventListener("dblclick", () => { state.bounds = null; render(); });
+
+function checkRadio(name, value) {
+  document.querySelector(`input[name=${name}][value="${value}"]`).checked = true;
+}
+
+for (const input of document.querySelectorAll("input[name=view]")) {
+  input.addEventListener("change", () => { state.view = input.value; render(); scheduleUrlUpdate(); });
+}
+for (const input of document.querySelectorAll("input[name=show]")) {
+  input.addEventListener("change", () => { state.show = input.value; render(); report(); });
+}
+
+// ---- Time.
+
+$("time").addEventListener("input", render);
 let playing = null;
+function stopPlaying() {
+  clearInterval(playing);
+  playing = null;
+  $("play").textContent = "Play";
+}
 $("play").addEventListener("click", () => {
-  if (playing) { clearInterval(playing); playing = null; $("play").textContent = "Play"; return; }
+  if (playing) return stopPlaying();
   $("play").textContent = "Pause";
   $("time").value = "0";
   playing = setInterval(() => {
     const t = $("time");
-    if (Number(t.value) >= Number(t.max)) { clearInterval(playing); playing = null; $("play").textContent = "Play"; return; }
+    if (Number(t.value) >= Number(t.max)) return stopPlaying();
     t.value = String(Number(t.value) + 1);
-    draw();
+    render();
   }, 40);
 });
 
-load(new URLSearchParams(location.search).get("scenario") ?? "quadrotor-pair");
+// ---- Dragging start points, and the keyboard on the plot.
+
+function canvasPoint(event) {
+  const canvas = $("plot");
+  const r = canvas.getBoundingClientRect();
+  return [((event.clientX - r.left) * canvas.width) / r.width, ((event.clientY - r.top) * canvas.height) / r.height];
+}
+
+function startAt(px, py) {
+  const frame = state.frames[0];
+  if (!frame || state.view !== "plane") return -1;
+  const points = starts(panels(state.reply)[0].side);
+  let best = -1, bestDistance = HIT_RADIUS;
+  points.forEach(([x, y], i) => {
+    const [sx, sy] = frame.map(x, y);
+    const d = Math.hypot(sx - px, sy - py);
+    if (d <= bestDistance) [best, bestDistance] = [i, d];
+  });
+  return best;
+}
+
+$("plot").addEventListener("pointerdown", (event) => {
+  if (!state.reply) return;
+  const [px, py] = canvasPoint(event);
+  const i = startAt(px, py);
+  if (i < 0) return;
+  const frame = state.frames[0];
+  // The frame stays put while dragging, so the point follows the pointer.
+  state.drag = { aircraft: i, pos: frame.unmap(px, py), last: frame.unmap(px, py), frame };
+  state.bounds = frame.fitted;
+  state.selected = i;
+  $("plot").setPointerCapture(event.pointerId);
+  event.preventDefault();
+});
+
+$("plot").addEventListener("pointermove", (event) => {
+  const drag = state.drag;
+  if (!drag) return;
+  const pos = drag.frame.unmap(...canvasPoint(event));
+  const [dx, dy] = [pos[0] - drag.last[0], pos[1] - drag.last[1]];
+  drag.pos = pos;
+  drag.last = pos;
+  moveStart(drag.aircraft, dx, dy);
+  render();
+});
+
+function endDrag() {
+  if (!state.drag) return;
+  state.drag = null;
+  render();
+}
+$("plot").addEventListener("pointerup", endDrag);
+$("plot").addEventListener("pointercancel", endDrag);
+
+$("plot").addEventListener("keydown", (event) => {
+  if (!state.reply) return;
+  if (event.key === "1" || event.key === "2") {
+    state.selected = Number(event.key) - 1;
+    render();
+    return;
+  }
+  const arrows = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] };
+  const step = arrows[event.key];
+  if (!step) return;
+  event.preventDefault();
+  if (state.view === "3d") {
+    state.camera = { yaw: state.camera.yaw + TURN_STEP * step[0], pitch: Math.max(-1.5, Math.min(1.5, state.camera.pitch + TURN_STEP * step[1])) };
+    render();
+  } else if (state.view === "plane" && state.frames[0]) {
+    state.bounds ??= state.frames[0].fitted; // steps of one size: the view stays put, as in a drag
+    const [x0, x1] = state.frames[0].bounds;
+    moveStart(state.selected, KEY_STEP * (x1 - x0) * step[0], KEY_STEP * (x1 - x0) * step[1]);
+  }
+});
+
+// ---- Downloads and the link.
+
+function download(blob, name) {
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10_000);
+}
+
+const fileStem = () => `${parsedScenario()?.name ?? "scenario"}-${state.mode}-${state.view}`;
+
+$("download-json").addEventListener("click", async () => {
+  try {
+    download(new Blob([await exportResult()], { type: "application/json" }), `${fileStem()}.json`);
+  } catch (e) {
+    $("link-status").textContent = `no result to download: ${e.message}`;
+  }
+});
+$("download-png").addEventListener("click", () => {
+  $("plot").toBlob((blob) => download(blob, `${fileStem()}.png`), "image/png");
+});
+$("download-svg").addEventListener("click", () => {
+  if (!state.reply) return;
+  const canvas = $("plot");
+  const svg = new SvgContext(canvas.width, canvas.height);
+  paint(svg, canvas.width, canvas.height);
+  download(new Blob([svg.toString()], { type: "image/svg+xml" }), `${fileStem()}.svg`);
+});
+
+let urlTimer = null;
+function scheduleUrlUpdate() {
+  clearTimeout(urlTimer);
+  urlTimer = setTimeout(async () => {
+    const hash = await encodeState({ scenarioText: $("scenario-json").value, mode: state.mode, view: state.view });
+    history.replaceState(null, "", `${location.pathname}${location.search}${hash}`);
+  }, 200);
+}
+
+$("copy-link").addEventListener("click", async () => {
+  const hash = await encodeState({ scenarioText: $("scenario-json").value, mode: state.mode, view: state.view });
+  const link = `${location.origin}${location.pathname}${hash}`;
+  history.replaceState(null, "", link);
+  try {
+    await navigator.clipboard.writeText(link);
+    $("link-status").textContent = "Link copied: it holds the scenario and the view.";
+  } catch {
+    $("link-status").textContent = `Link (copy it from the address bar): ${link.length} characters.`;
+  }
+});
+
+// ---- Start.
+
+async function loadBuiltIn(name) {
+  state.bounds = null;
+  const text = await (await fetch(new URL(`../scenarios/${name}.json`, import.meta.url))).text();
+  $("scenario-json").value = text;
+  $("scenario-select").value = name;
+  syncControls();
+  compute();
+}
+
+async function start() {
+  const shared = await decodeState(location.hash).catch(() => null);
+  if (!shared) return loadBuiltIn(new URLSearchParams(location.search).get("scenario") ?? BUILT_IN[0]);
+  $("scenario-json").value = shared.scenarioText;
+  state.mode = shared.mode === "solve" ? "solve" : "reach";
+  state.view = ["plane", "3d", "controls"].includes(shared.view) ? shared.view : "plane";
+  checkRadio("view", state.view);
+  syncControls();
+  markCustom();
+  compute();
+}
+
+start();

@@ -1,0 +1,66 @@
+// Edit-to-redraw benchmark of the page (issue 5): in Debian's headless Chromium, changes the
+// separation of the quadrotor scenario (30 directions) `runs` times and reads the page's own
+// performance measures (`edit-to-redraw-*`: from the edit to the finished redraw, including the
+// worker's reach, certificate and projection, `computeMs`). Prints median and min-max.
+//   bash scripts/build-package.sh && node bench/page-bench.mjs [runs]
+// Like the browser tests it needs chromium and tools/node_modules/playwright-core
+// (bash scripts/install-tools.sh).
+import { spawn } from "node:child_process";
+import { mkdtempSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { join, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+
+const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
+const runs = Number(process.argv[2] ?? 15);
+const { chromium } = await import(join(repo, "tools", "node_modules", "playwright-core", "index.mjs"));
+
+function serve() {
+  return new Promise((resolve, reject) => {
+    const child = spawn(process.execPath, [join(repo, "scripts", "serve.mjs"), "--port", "0"], { stdio: ["ignore", "pipe", "inherit"] });
+    child.stdout.setEncoding("utf8");
+    child.stdout.on("data", (text) => {
+      const m = text.match(/reachguard page: (\S+)/);
+      if (m) resolve({ child, url: m[1] });
+    });
+    child.on("exit", (code) => reject(new Error(`scripts/serve.mjs exited with ${code}`)));
+  });
+}
+
+function stats(values) {
+  const sorted = [...values].sort((a, b) => a - b);
+  return { median: sorted[Math.floor(sorted.length / 2)], min: sorted[0], max: sorted.at(-1) };
+}
+
+const fmt = ({ median, min, max }) => `${median.toFixed(1)} ms (${min.toFixed(1)}-${max.toFixed(1)})`;
+
+const { child, url } = await serve();
+const profile = mkdtempSync(join(tmpdir(), "reachguard-bench-"));
+const context = await chromium.launchPersistentContext(profile, {
+  executablePath: process.env.REACHGUARD_CHROMIUM ?? "/usr/bin/chromium",
+  headless: true,
+  args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+  viewport: { width: 1280, height: 800 },
+});
+try {
+  const page = await context.newPage();
+  await page.goto(`${url}?scenario=quadrotor-pair`);
+  const ready = () => page.waitForFunction((n) => document.body.dataset.state === "ready" && window.__reachguard.timings.length >= n, null, { timeout: 120_000, polling: 10 });
+  await ready(1);
+  for (let i = 0; i < runs; i++) {
+    await page.fill("#separation", String(1 + 0.01 * (i + 1)));
+    await page.dispatchEvent("#separation", "change");
+    await ready(i + 2);
+  }
+  const timings = (await page.evaluate(() => window.__reachguard.timings)).slice(1);
+  const engine = await page.evaluate(() => window.__reachguard.state.reply.computeMs);
+  console.log(`page edit-to-redraw, quadrotor-pair, 30 directions, ${runs} separation edits (Chromium ${context.browser()?.version() ?? ""}):`);
+  console.log(`  edit to finished redraw: ${fmt(stats(timings.map((t) => t.totalMs)))}`);
+  console.log(`  of which the worker (reach + certificate + projection): ${fmt(stats(timings.map((t) => t.computeMs)))}`);
+  console.log(`  target: under 50 ms; last worker time ${engine.toFixed(1)} ms`);
+} finally {
+  await context.close();
+  child.kill();
+  rmSync(profile, { recursive: true, force: true });
+}
