@@ -1,19 +1,20 @@
-// Node benchmark of the npm package (issue 4): `reach` and `solve` on the quadrotor scenario in
-// wasm, median of many calls after warm-up; the package sizes; and the ratio to the native
-// build, read from criterion's results of `cargo bench --bench reach` / `--bench solve` when
-// they exist (run those first, same machine, same session).
-//   bash scripts/build-package.sh && node bench/node-bench.mjs [reachRuns] [solveRuns]
-import { readFileSync, existsSync } from "node:fs";
+// Node benchmark of the npm package: `reach` and `solve` on the quadrotor scenario in wasm
+// (median and min-max after warm-up; the call includes turning the result into JS objects,
+// for `reach` 19 MB of shapes into Float64Arrays), and the package's sizes.
+//   bash scripts/build-package.sh && node bench/node-bench.mjs [--quick] [--json OUT]
+// `scripts/bench.sh` runs it beside the native suite and puts the ratios in BENCHMARKS.md.
+import { readFileSync, writeFileSync } from "node:fs";
 import { gzipSync } from "node:zlib";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
 const { reach, solve } = await import(join(repo, "pkg", "node.mjs"));
-const scenario = JSON.parse(readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "utf8"));
-const [reachRuns, solveRuns] = [Number(process.argv[2] ?? 30), Number(process.argv[3] ?? 7)];
+const scenario = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "utf8");
+const quick = process.argv.includes("--quick");
+const jsonAt = process.argv.indexOf("--json");
 
-function median(fn, warmup, runs) {
+function stats(fn, warmup, runs) {
   for (let i = 0; i < warmup; i++) fn();
   const times = [];
   for (let i = 0; i < runs; i++) {
@@ -22,29 +23,17 @@ function median(fn, warmup, runs) {
     times.push(performance.now() - t);
   }
   times.sort((a, b) => a - b);
-  return times[Math.floor(times.length / 2)];
-}
-
-function criterionMs(group, bench) {
-  const file = join(repo, "target", "criterion", group, bench, "new", "estimates.json");
-  if (!existsSync(file)) return null;
-  return JSON.parse(readFileSync(file, "utf8")).median.point_estimate / 1e6;
+  return { median: times[Math.floor(times.length / 2)], min: times[0], max: times.at(-1), runs };
 }
 
 const wasm = readFileSync(join(repo, "pkg", "reachguard_bg.wasm"));
 const result = {
-  reach_ms_median: median(() => reach(scenario), 3, reachRuns),
-  solve_ms_median: median(() => solve(scenario), 1, solveRuns),
-  reach_runs: reachRuns,
-  solve_runs: solveRuns,
-  wasm_bytes: wasm.length,
-  wasm_gzip_bytes: gzipSync(wasm, { level: 9 }).length,
   node: process.version,
+  reach: stats(() => reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
+  reachWithCertificate: stats(() => reach(scenario, { certificate: true }), 1, quick ? 1 : 10),
+  solve: stats(() => solve(scenario), 1, quick ? 1 : 7),
+  wasmBytes: wasm.length,
+  wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };
-const nativeReach = criterionMs("quadrotor-pair reach tubes (2 aircraft, 30 dirs, 200 samples)", "");
-const nativeReachAlt = criterionMs("quadrotor-pair reach tubes (2 aircraft, 30 dirs, 200 samples)", ".");
-const nativeSolve = criterionMs("quadrotor-pair", "solve (whole pipeline)");
-const reachNative = nativeReach ?? nativeReachAlt;
-if (reachNative) result.reach_ratio_to_native = result.reach_ms_median / reachNative;
-if (nativeSolve) result.solve_ratio_to_native = result.solve_ms_median / nativeSolve;
-console.log(JSON.stringify(result));
+if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
+console.log(`wasm (Node ${result.node}): reach ${result.reach.median.toFixed(1)} ms, with certificate ${result.reachWithCertificate.median.toFixed(1)} ms, solve ${result.solve.median.toFixed(1)} ms; ${result.wasmBytes} bytes (${result.wasmGzipBytes} gzipped)`);

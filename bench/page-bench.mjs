@@ -2,17 +2,18 @@
 // separation of the quadrotor scenario (30 directions) `runs` times and reads the page's own
 // performance measures (`edit-to-redraw-*`: from the edit to the finished redraw, including the
 // worker's reach, certificate and projection, `computeMs`). Prints median and min-max.
-//   bash scripts/build-package.sh && node bench/page-bench.mjs [runs]
+//   bash scripts/build-package.sh && node bench/page-bench.mjs [runs] [--json OUT]
 // Like the browser tests it needs chromium and tools/node_modules/playwright-core
 // (bash scripts/install-tools.sh).
 import { spawn } from "node:child_process";
-import { mkdtempSync, rmSync } from "node:fs";
+import { mkdtempSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
-const runs = Number(process.argv[2] ?? 15);
+const runs = Number(process.argv.slice(2).find((a) => /^\d+$/.test(a)) ?? 15);
+const jsonAt = process.argv.indexOf("--json");
 const { chromium } = await import(join(repo, "tools", "node_modules", "playwright-core", "index.mjs"));
 
 function serve() {
@@ -55,6 +56,13 @@ try {
   }
   const timings = (await page.evaluate(() => window.__reachguard.timings)).slice(1);
   const engine = await page.evaluate(() => window.__reachguard.state.reply.computeMs);
+  const result = {
+    chromium: context.browser()?.version() ?? null,
+    runs,
+    total: stats(timings.map((t) => t.totalMs)),
+    worker: stats(timings.map((t) => t.computeMs)),
+  };
+  if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
   console.log(`page edit-to-redraw, quadrotor-pair, 30 directions, ${runs} separation edits (Chromium ${context.browser()?.version() ?? ""}):`);
   console.log(`  edit to finished redraw: ${fmt(stats(timings.map((t) => t.totalMs)))}`);
   console.log(`  of which the worker (reach + certificate + projection): ${fmt(stats(timings.map((t) => t.computeMs)))}`);

@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# Create (if missing) the Python venv .venv at the repo root and install
-# python/requirements-test.txt into it. Idempotent: the install runs only when the sha256 of the
-# requirements file differs from the stamp .venv/.requirements-test.sha, so a re-run is instant
-# and silent. Needs python3 >= 3.11 with the venv module ($PYTHON overrides) and PyPI access.
+# Create (if missing) a Python venv at the repo root and install a pinned requirements file into
+# it: by default .venv with python/requirements-test.txt (the tests), or VENV with REQUIREMENTS
+# (`bash scripts/python-env.sh .venv-bench python/requirements-bench.txt` for the benchmarks).
+# Idempotent: the install runs only when the sha256 of the requirements file differs from the
+# venv's stamp, so a re-run is instant and silent. Needs python3 >= 3.11 with the venv module
+# ($PYTHON overrides) and PyPI access.
 #   bash scripts/python-env.sh && .venv/bin/python -m pytest python/tests
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-venv=.venv
-req=python/requirements-test.txt
-stamp="$venv/.requirements-test.sha"
+venv="${1:-.venv}"
+req="${2:-python/requirements-test.txt}"
+stamp="$venv/.requirements.sha"
 python="${PYTHON:-python3}"
 
 [[ -f "$req" ]] || { echo "python-env: $req missing" >&2; exit 1; }

@@ -58,18 +58,33 @@ pub fn aligned_factor(s: &Mat, from: &Vector, to: &Vector) -> Mat {
 
 /// `out += S H` with `H` as in [`aligned_factor`], as a rank-one update (no `n x n` temporary).
 pub fn add_aligned_factor(out: &mut Mat, s: &Mat, from: &Vector, to: &Vector) {
+    let n = s.nrows();
+    add_aligned_factor_with(out, s, from, to, &mut Vector::zeros(n), &mut Vector::zeros(n));
+}
+
+/// [`add_aligned_factor`] with scratch vectors `w`, `sw` of the dimension (allocation-free).
+pub fn add_aligned_factor_with(
+    out: &mut Mat,
+    s: &Mat,
+    from: &Vector,
+    to: &Vector,
+    w: &mut Vector,
+    sw: &mut Vector,
+) {
     *out += s;
     let (nf, nt) = (from.norm(), to.norm());
     if !(nf > 0.0 && nt > 0.0 && nf.is_finite() && nt.is_finite()) {
         return;
     }
-    let w = from / nf - to / nt;
+    w.copy_from(from);
+    *w /= nf;
+    w.axpy(-1.0 / nt, to, 1.0);
     let ww = w.norm_squared();
     if ww <= f64::EPSILON * f64::EPSILON {
         return;
     }
-    let sw = s * &w;
-    out.ger(-2.0 / ww, &sw, &w, 1.0);
+    sw.gemv(1.0, s, w, 0.0);
+    out.ger(-2.0 / ww, sw, w, 1.0);
 }
 
 /// `(M + M') / 2` without allocating.

@@ -9,13 +9,12 @@
 
 use nalgebra::DMatrixView;
 
+use super::structured::gram_into;
 use super::{Propagator, ReachProblem, TimeGrid};
-use crate::ellipsoid::minkowski::{
-    add_aligned_factor, external_sum_with_floors_into, symmetrize_in_place, weight_floor,
-};
+use crate::ellipsoid::minkowski::{add_aligned_factor_with, weight_floor};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{check_finite, sqrt_quad_form, Mat, Vector};
+use crate::linalg::{check_finite, quad_form, sqrt_quad_form, Mat, Vector};
 
 /// A computed tube in the problem's (deviation) coordinates.
 ///
@@ -102,6 +101,34 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
     out
 }
 
+/// Scratch of one good curve's recursions, allocated once per direction, so the steps allocate
+/// nothing.
+struct Workspace {
+    l_next: Vector,
+    reference: Vector,
+    images: Vec<Vector>,
+    w: Vector,
+    sw: Vector,
+    tmp: Mat,
+    y: Mat,
+    weights: Vec<Option<f64>>,
+}
+
+impl Workspace {
+    fn new(n: usize, inner_parts: usize) -> Self {
+        Workspace {
+            l_next: Vector::zeros(n),
+            reference: Vector::zeros(n),
+            images: vec![Vector::zeros(n); inner_parts],
+            w: Vector::zeros(n),
+            sw: Vector::zeros(n),
+            tmp: Mat::zeros(n, n),
+            y: Mat::zeros(n, n),
+            weights: Vec::with_capacity(inner_parts),
+        }
+    }
+}
+
 /// Runs both recursions along one good curve, appending every sample to the tube's storage.
 fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector) {
     let n = tube.n;
@@ -109,12 +136,9 @@ fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector
     let total_steps = tube.grid.total_steps();
     let substeps = tube.grid.substeps;
     let mut l = l0.clone();
-    let mut l_next = Vector::zeros(n);
-    let mut reference = Vector::zeros(n);
     let mut x = problem.initial.shape().clone();
     let mut factor = p.initial_factor.clone();
-    let mut tmp = Mat::zeros(n, n);
-    let mut y = Mat::zeros(n, n);
+    let mut ws = Workspace::new(n, p.inner_factors.len());
     let mut samples = Samples {
         directions: &mut tube.good_curves,
         external: &mut tube.external,
@@ -123,24 +147,52 @@ fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector
     };
     samples.push(&l, &x, &factor);
     for step in 1..=total_steps {
-        advance_direction(&p.phi_inv_t, &mut l, &mut l_next);
+        advance_direction(&p.phi_inv_t, &mut l, &mut ws.l_next);
         // External: X <- ext_sum(Phi X Phi', h W_i) tight along l.
-        p.transition.left_mul_into(&mut tmp, &x);
-        p.transition.right_mul_transpose_into(&mut y, &tmp);
-        let mut parts: Vec<(&Mat, Option<f64>)> = Vec::with_capacity(1 + p.outer_parts.len());
-        parts.push((&y, weight_floor(&y)));
-        parts.extend(p.outer_parts.iter().zip(p.outer_floors.iter().copied()));
-        external_sum_with_floors_into(&mut x, &parts, &l);
+        p.transition.sandwich_into(&mut ws.y, &x, &mut ws.tmp);
+        let floor = weight_floor(&ws.y);
+        let parts = (p.outer_parts.as_slice(), p.outer_floors.as_slice());
+        external_sum_of_step(&mut x, (&ws.y, floor), parts, &l, &mut ws.weights);
         // Internal: M <- Phi M + sum_i S_i H_i, all images of l aligned.
-        p.transition.left_mul_into(&mut tmp, &factor);
-        std::mem::swap(&mut factor, &mut tmp);
-        alignment_reference(&factor, &p.inner_factors, &l, &mut reference);
-        for s in &p.inner_factors {
+        p.transition.left_mul_into(&mut ws.tmp, &factor);
+        std::mem::swap(&mut factor, &mut ws.tmp);
+        alignment_reference(&factor, &p.inner_factors, &l, &mut ws.reference);
+        for (s, image) in p.inner_factors.iter().zip(&mut ws.images) {
             // S_i is symmetric, so its image of l is S_i l.
-            add_aligned_factor(&mut factor, s, &(s * &l), &reference);
+            image.gemv(1.0, s, &l, 0.0);
+            add_aligned_factor_with(&mut factor, s, image, &ws.reference, &mut ws.w, &mut ws.sw);
         }
         if step % substeps == 0 {
             samples.push(&l, &x, &factor);
+        }
+    }
+}
+
+/// `X = ext_sum(Y, h W_1, ...)` tight along `l`, in one pass and without temporaries (the same
+/// sum as [`crate::ellipsoid::minkowski::external_sum_with_floors_into`]); exactly symmetric
+/// when every part is. `weights` is scratch.
+fn external_sum_of_step(
+    out: &mut Mat,
+    (y, y_floor): (&Mat, Option<f64>),
+    (parts, floors): (&[Mat], &[Option<f64>]),
+    l: &Vector,
+    weights: &mut Vec<Option<f64>>,
+) {
+    let weight = |m: &Mat, floor: Option<f64>| floor.map(|f| quad_form(m, l).sqrt().max(f));
+    let a_y = weight(y, y_floor);
+    weights.clear();
+    weights.extend(parts.iter().zip(floors).map(|(m, &f)| weight(m, f)));
+    let total: f64 = a_y.iter().chain(weights.iter().flatten()).sum();
+    match a_y {
+        Some(a) => {
+            out.copy_from(y);
+            *out *= total / a;
+        }
+        None => out.fill(0.0),
+    }
+    for (m, a) in parts.iter().zip(weights.iter()) {
+        if let Some(a) = a {
+            out.zip_apply(m, |o, v| *o += (total / a) * v);
         }
     }
 }
@@ -179,8 +231,7 @@ impl Samples<'_> {
     fn push(&mut self, l: &Vector, x: &Mat, factor: &Mat) {
         self.directions.extend_from_slice(l.as_slice());
         self.external.extend_from_slice(x.as_slice());
-        self.inner.gemm(1.0, factor, &factor.transpose(), 0.0);
-        symmetrize_in_place(&mut self.inner);
+        gram_into(&mut self.inner, factor);
         self.internal.extend_from_slice(self.inner.as_slice());
     }
 }
