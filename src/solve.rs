@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
-use crate::reach::{compute_tube, ReachTube};
+use crate::reach::{compute_outer_tube, compute_tube, ReachTube};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::encounter::{find_encounter, Encounter};
@@ -179,13 +179,23 @@ pub struct SolveRun {
     pub stages: Vec<StageRecord>,
     /// The tubes of the original control sets.
     pub initial_tubes: Vec<ReachTube>,
-    /// The aircraft with their synthesised control sets and their tubes, if Part II solved.
+    /// The aircraft with their synthesised control sets and their outer tubes (no internal
+    /// approximations: see [`compute_outer_tubes`]; [`compute_tubes`] gives full ones), if
+    /// Part II solved.
     pub final_tubes: Option<(Vec<PreparedAircraft>, Vec<ReachTube>)>,
 }
 
 /// Tubes of every aircraft.
 pub fn compute_tubes(prepared: &PreparedScenario, aircraft: &[PreparedAircraft]) -> Result<Vec<ReachTube>> {
     aircraft.iter().map(|a| compute_tube(&a.problem, &prepared.grid, &a.directions)).collect()
+}
+
+/// Outer tubes of every aircraft (no internal approximations): what the verifier needs.
+pub fn compute_outer_tubes(
+    prepared: &PreparedScenario,
+    aircraft: &[PreparedAircraft],
+) -> Result<Vec<ReachTube>> {
+    aircraft.iter().map(|a| compute_outer_tube(&a.problem, &prepared.grid, &a.directions)).collect()
 }
 
 /// Certifies every pair of `aircraft` with their `tubes`; the `hints` are tried for the pair of
@@ -418,7 +428,7 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
         let Some(finals) = &synthesis.finals else {
             return Ok(Round { synthesis, certificate: None, tubes: None, rounds });
         };
-        let tubes = compute_tubes(prepared, finals)?;
+        let tubes = compute_outer_tubes(prepared, finals)?;
         let certificate = certify(finals, &tubes, separation, &planner.hints())?;
         let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
         planner.update_allowances(finals, &tubes);

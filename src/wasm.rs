@@ -14,7 +14,7 @@ use crate::drawing::{draw, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
 use crate::report::{aircraft_reach, reach_report_with_tubes, AircraftReach};
 use crate::scenario::{parse_json, parse_scenario, prepare, PreparedScenario, Scenario};
-use crate::solve::{certify, solve as solve_core};
+use crate::solve::{certify, compute_tubes, solve as solve_core};
 
 #[wasm_bindgen(typescript_custom_section)]
 const TYPES: &'static str = include_str!("wasm_types.d.ts");
@@ -228,8 +228,9 @@ fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
         let tubes = Object::new();
         set(&tubes, "initial", &tubes_to_js(initial.collect())?)?;
         let finals = match &run.final_tubes {
-            Some((aircraft, tubes)) => {
-                tubes_to_js(aircraft.iter().zip(tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect())?
+            Some((aircraft, _outer)) => {
+                let tubes = compute_tubes(&prepared, aircraft)?;
+                tubes_to_js(aircraft.iter().zip(&tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect())?
             }
             None => JsValue::NULL,
         };

@@ -20,7 +20,7 @@ use reachguard::report::{aircraft_reach, reach_report, reach_report_with_tubes, 
 use reachguard::scenario::{
     parse_scenario, prepare, schema_json, PreparedAircraft, PreparedScenario, Scenario,
 };
-use reachguard::solve::{certify, solve, SolveReport};
+use reachguard::solve::{certify, compute_tubes, solve, SolveReport};
 use reachguard::{Error, ErrorCode};
 
 const USAGE: &str = "usage: reachguard reach FILE [--output OUT] [--summary] \
@@ -143,9 +143,9 @@ fn drawings(prepared: &PreparedScenario, args: &[String]) -> Result<serde_json::
     let (before_certificate, after, synthesis) = if args.iter().any(|a| a == "--solve") {
         let run = solve(prepared)?;
         let after = match &run.final_tubes {
-            Some((aircraft, tubes)) => serde_json::json!({
+            Some((aircraft, _outer)) => serde_json::json!({
                 "certificate": run.report.final_certificate,
-                "aircraft": drawings_of(aircraft, tubes, &times, &options)?,
+                "aircraft": drawings_of(aircraft, &compute_tubes(prepared, aircraft)?, &times, &options)?,
             }),
             None => serde_json::Value::Null,
         };

@@ -34,7 +34,7 @@ pub struct ReachTube {
     pub good_curves: Vec<f64>,
     /// External shapes, `[direction][sample][n x n]` column-major.
     pub external: Vec<f64>,
-    /// Internal shapes, same layout.
+    /// Internal shapes, same layout; empty for a tube from [`compute_outer_tube`].
     pub internal: Vec<f64>,
     /// The step matrices the tube was computed with (for support bounds).
     pub propagator: Propagator,
@@ -44,6 +44,25 @@ pub struct ReachTube {
 
 /// Computes the tube of `problem` on `grid` along the good curves starting at `directions`.
 pub fn compute_tube(problem: &ReachProblem, grid: &TimeGrid, directions: &[Vector]) -> Result<ReachTube> {
+    compute_tube_parts(problem, grid, directions, true)
+}
+
+/// [`compute_tube`] without the internal approximations (`internal` is empty; the inner
+/// accessors must not be called): what the verifier needs, at about half the cost.
+pub fn compute_outer_tube(
+    problem: &ReachProblem,
+    grid: &TimeGrid,
+    directions: &[Vector],
+) -> Result<ReachTube> {
+    compute_tube_parts(problem, grid, directions, false)
+}
+
+fn compute_tube_parts(
+    problem: &ReachProblem,
+    grid: &TimeGrid,
+    directions: &[Vector],
+    with_internal: bool,
+) -> Result<ReachTube> {
     let n = problem.state_dim();
     let initial: Vec<Vector> = directions
         .iter()
@@ -59,12 +78,12 @@ pub fn compute_tube(problem: &ReachProblem, grid: &TimeGrid, directions: &[Vecto
         centers: centre_trajectory(problem, &propagator, grid),
         good_curves: Vec::with_capacity(initial.len() * samples * n),
         external: Vec::with_capacity(initial.len() * samples * n * n),
-        internal: Vec::with_capacity(initial.len() * samples * n * n),
+        internal: Vec::with_capacity(if with_internal { initial.len() * samples * n * n } else { 0 }),
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
     for l0 in &initial {
-        propagate_direction(&mut tube, problem, l0);
+        propagate_direction(&mut tube, problem, l0, with_internal);
     }
     let all_finite =
         [&tube.external, &tube.internal, &tube.good_curves].iter().all(|v| check_finite(v).is_ok());
@@ -129,8 +148,9 @@ impl Workspace {
     }
 }
 
-/// Runs both recursions along one good curve, appending every sample to the tube's storage.
-fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector) {
+/// Runs the recursions (the internal one if `with_internal`) along one good curve, appending
+/// every sample to the tube's storage.
+fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector, with_internal: bool) {
     let n = tube.n;
     let p = &tube.propagator;
     let total_steps = tube.grid.total_steps();
@@ -144,6 +164,7 @@ fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector
         external: &mut tube.external,
         internal: &mut tube.internal,
         inner: Mat::zeros(n, n),
+        with_internal,
     };
     samples.push(&l, &x, &factor);
     for step in 1..=total_steps {
@@ -153,6 +174,12 @@ fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector
         let floor = weight_floor(&ws.y);
         let parts = (p.outer_parts.as_slice(), p.outer_floors.as_slice());
         external_sum_of_step(&mut x, (&ws.y, floor), parts, &l, &mut ws.weights);
+        if !with_internal {
+            if step % substeps == 0 {
+                samples.push(&l, &x, &factor);
+            }
+            continue;
+        }
         // Internal: M <- Phi M + sum_i S_i H_i, all images of l aligned.
         p.transition.left_mul_into(&mut ws.tmp, &factor);
         std::mem::swap(&mut factor, &mut ws.tmp);
@@ -225,14 +252,17 @@ struct Samples<'a> {
     external: &'a mut Vec<f64>,
     internal: &'a mut Vec<f64>,
     inner: Mat,
+    with_internal: bool,
 }
 
 impl Samples<'_> {
     fn push(&mut self, l: &Vector, x: &Mat, factor: &Mat) {
         self.directions.extend_from_slice(l.as_slice());
         self.external.extend_from_slice(x.as_slice());
-        gram_into(&mut self.inner, factor);
-        self.internal.extend_from_slice(self.inner.as_slice());
+        if self.with_internal {
+            gram_into(&mut self.inner, factor);
+            self.internal.extend_from_slice(self.inner.as_slice());
+        }
     }
 }
 
@@ -305,5 +335,25 @@ impl ReachTube {
             .map(|d| sqrt_quad_form(&self.internal_shape(d, k), l))
             .fold(0.0, f64::max);
         centre + internal
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{parse_scenario, prepare};
+
+    #[test]
+    fn outer_only_tubes_have_the_same_externals_and_no_internals() {
+        let mut s = parse_scenario(include_str!("../../scenarios/fixedwing-pair.json")).unwrap();
+        s.samples = 30;
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[0];
+        let full = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let outer = compute_outer_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        assert_eq!(outer.external, full.external);
+        assert_eq!(outer.good_curves, full.good_curves);
+        assert!(outer.internal.is_empty());
+        assert_eq!(full.internal.len(), full.external.len());
     }
 }
