@@ -238,6 +238,10 @@ impl AtSample<'_> {
         self.aircraft.model.position_of(&(&self.tube.centers[self.sample] + &self.trim))
     }
 
+    fn position_externals(&self) -> crate::reach::PositionExternals {
+        self.tube.position_externals(self.sample, &self.aircraft.model.position_axes, self.position())
+    }
+
     /// Rigorous upper bound of the world support in position direction `l_pos`.
     fn outer_support(&self, l_pos: &Vector) -> f64 {
         let l = self.embed(l_pos);
@@ -284,9 +288,13 @@ fn closest_approach(
     let offset = second.position() - first.position();
     let centre_distance = offset.norm();
     let start = if centre_distance > 0.0 { &offset / centre_distance } else { unit_axis(offset.len()) };
+    // Search with the externals alone (cheap on position blocks), then take the best bound,
+    // the rigorous per-step one included, along the direction found.
+    let (first_externals, second_externals) = (first.position_externals(), second.position_externals());
+    let cheap = |l: &Vector| -second_externals.support(&(-l)) - first_externals.support(l) - separation;
+    let direction = hill_climb(&start, &cheap);
     let margin = |l: &Vector| -second.outer_support(&(-l)) - first.outer_support(l) - separation;
-    let direction = hill_climb(&start, &margin);
-    let separation_margin = margin(&direction);
+    let separation_margin = margin(&direction).max(cheap(&direction));
     let inner_distance_upper_bound = inner_distance(&first, &second, &start)?;
     Ok(ClosestApproach {
         pair: [aircraft[0].name.clone(), aircraft[1].name.clone()],

@@ -18,7 +18,7 @@ pub use grid::TimeGrid;
 pub use projection::{outer_outline_2d, project_sample, ProjectedSample};
 pub use propagator::Propagator;
 pub use support::{ExactSupport, SupportEstimate};
-pub use tube::{compute_outer_tube, compute_tube, ReachTube};
+pub use tube::{compute_outer_tube, compute_tube, PositionExternals, ReachTube};
 
 use crate::dynamics::LinearSystem;
 use crate::ellipsoid::Ellipsoid;

@@ -266,6 +266,32 @@ impl Samples<'_> {
     }
 }
 
+/// The external ellipsoids of one tube at one sample, projected on position (`p x p` blocks,
+/// column-major) with the world centre: the support along a position direction costs `D p^2`
+/// instead of `D n^2`, which is what the searches for separating directions spend their time on.
+pub struct PositionExternals {
+    p: usize,
+    centre: Vector,
+    blocks: Vec<f64>,
+}
+
+impl PositionExternals {
+    /// Upper bound of the world support along position direction `l` (the least external one).
+    pub fn support(&self, l: &Vector) -> f64 {
+        let p = self.p;
+        let least = self
+            .blocks
+            .chunks_exact(p * p)
+            .map(|block| {
+                let q: f64 =
+                    (0..p).map(|j| l[j] * (0..p).map(|i| block[j * p + i] * l[i]).sum::<f64>()).sum();
+                q.max(0.0).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
+        l.dot(&self.centre) + least
+    }
+}
+
 /// Accessors take a direction index `d < direction_count`, a sample index
 /// `k < sample_count()` and directions `l` of the state dimension; they panic otherwise (the
 /// indices come from the tube itself; the JS API validates what users pass before calling).
@@ -326,6 +352,20 @@ impl ReachTube {
     /// and the rigorous bound. Every term bounds the true support, so the minimum does too.
     pub fn outer_support(&self, l: &Vector, k: usize) -> f64 {
         self.external_support(l, k).min(self.support_upper_bound(l, k))
+    }
+
+    /// The external shapes at sample `k` restricted to the coordinates `axes`, with `centre` (the
+    /// world centre on those axes), for cheap supports along directions in that subspace.
+    pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
+        let p = axes.len();
+        let mut blocks = Vec::with_capacity(self.direction_count * p * p);
+        for d in 0..self.direction_count {
+            let shape = self.external_shape(d, k);
+            for &j in axes {
+                blocks.extend(axes.iter().map(|&i| shape[(i, j)]));
+            }
+        }
+        PositionExternals { p, centre, blocks }
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.

@@ -29,6 +29,8 @@ use crate::reach::ReachTube;
 use crate::scenario::PreparedAircraft;
 use interval::IntervalBound;
 
+use crate::reach::PositionExternals;
+
 /// Random local-search trials per sample when the first candidates do not pass.
 pub const SEARCH_TRIALS: usize = 60;
 
@@ -78,16 +80,7 @@ impl<'a> WorldTube<'a> {
 
     /// The externals at sample `k` restricted to position, for many cheap support evaluations.
     fn position_externals(&self, k: usize) -> PositionExternals {
-        let axes = &self.aircraft.model.position_axes;
-        let p = axes.len();
-        let mut blocks = Vec::with_capacity(self.tube.direction_count * p * p);
-        for d in 0..self.tube.direction_count {
-            let shape = self.tube.external_shape(d, k);
-            for &j in axes {
-                blocks.extend(axes.iter().map(|&i| shape[(i, j)]));
-            }
-        }
-        PositionExternals { p, centre: self.position(k), blocks }
+        self.tube.position_externals(k, &self.aircraft.model.position_axes, self.position(k))
     }
 
     /// The best upper bound of the world support: externals and the rigorous per-step bound.
@@ -107,32 +100,6 @@ impl<'a> WorldTube<'a> {
         let trim = self.aircraft.model.trim_at(self.tube.grid.time(k));
         Ellipsoid::from_parts_unchecked(e.center() + trim, e.shape().clone())
             .project(&self.aircraft.model.position_axes)
-    }
-}
-
-/// The external ellipsoids of one tube at one sample, projected on position (`p x p` blocks,
-/// column-major) with the world centre: the support along a position direction costs `D p^2`
-/// instead of `D n^2`, which is what the direction search spends its time on.
-struct PositionExternals {
-    p: usize,
-    centre: Vector,
-    blocks: Vec<f64>,
-}
-
-impl PositionExternals {
-    /// Upper bound of the world support along position direction `l` (the least external one).
-    fn support(&self, l: &Vector) -> f64 {
-        let p = self.p;
-        let least = self
-            .blocks
-            .chunks_exact(p * p)
-            .map(|block| {
-                let q: f64 =
-                    (0..p).map(|j| l[j] * (0..p).map(|i| block[j * p + i] * l[i]).sum::<f64>()).sum();
-                q.max(0.0).sqrt()
-            })
-            .fold(f64::INFINITY, f64::min);
-        l.dot(&self.centre) + least
     }
 }
 
