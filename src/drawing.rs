@@ -77,6 +77,31 @@ pub struct AircraftDrawing {
     pub inner: Vec<f64>,
 }
 
+/// Projects the tubes of `aircraft` (as computed, no copy of their shapes) onto `options.axes`.
+pub fn draw_tubes(
+    aircraft: &[crate::scenario::PreparedAircraft],
+    tubes: &[crate::reach::ReachTube],
+    times: &[f64],
+    options: &DrawingOptions,
+) -> Result<Vec<AircraftDrawing>> {
+    let centers: Vec<Vec<f64>> =
+        aircraft.iter().zip(tubes).map(|(a, t)| crate::report::world_centers(a, t, times)).collect();
+    let views: Vec<TubeArrays<'_>> = aircraft
+        .iter()
+        .zip(tubes)
+        .zip(&centers)
+        .map(|((a, t), c)| TubeArrays {
+            name: &a.name,
+            state_dim: t.n,
+            direction_count: t.direction_count,
+            centers: c,
+            external: &t.external,
+            internal: &t.internal,
+        })
+        .collect();
+    draw(&views, options)
+}
+
 /// Projects every tube onto `options.axes`.
 pub fn draw(tubes: &[TubeArrays<'_>], options: &DrawingOptions) -> Result<Vec<AircraftDrawing>> {
     check_options(options)?;

@@ -26,3 +26,23 @@ pub mod verify;
 pub mod wasm;
 
 pub use error::{Error, ErrorCode, Result};
+
+// Linked for its C symbol `log` alone (see libm-shim): natively, Clarabel's logarithms are then
+// those of wasm32.
+#[cfg(not(target_arch = "wasm32"))]
+extern crate libm_shim as _;
+
+#[cfg(all(test, not(target_arch = "wasm32")))]
+mod platform_math_tests {
+    /// The shim is in effect: `f64::ln` (the C library's `log`) gives libm's bits, on inputs
+    /// where glibc's `log` differs from it about once in a hundred.
+    #[test]
+    fn the_natural_logarithm_is_libms() {
+        let mut x = 1.0001_f64;
+        for i in 0..200_000 {
+            x = x * 1.000_013_7 + (i as f64) * 1e-9;
+            let ln = std::hint::black_box(x).ln();
+            assert_eq!(ln.to_bits(), libm::log(x).to_bits(), "ln({x})");
+        }
+    }
+}

@@ -149,6 +149,12 @@ pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachRepo
         .iter()
         .map(|a| compute_tube(&a.problem, &prepared.grid, &a.directions))
         .collect::<Result<Vec<_>>>()?;
+    Ok((report_of(prepared, &tubes, true)?, tubes))
+}
+
+/// The report of computed `tubes`; without `with_shapes`, the aircraft's `goodCurves`,
+/// `external` and `internal` stay empty (no copy of the shapes, for callers that only draw).
+pub fn report_of(prepared: &PreparedScenario, tubes: &[ReachTube], with_shapes: bool) -> Result<ReachReport> {
     let times = prepared.grid.times();
     let separation = prepared.scenario.separation;
     let mut closest = Vec::new();
@@ -160,8 +166,13 @@ pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachRepo
             }
         }
     }
-    let aircraft = prepared.aircraft.iter().zip(&tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect();
-    let report = ReachReport {
+    let aircraft = prepared
+        .aircraft
+        .iter()
+        .zip(tubes)
+        .map(|(a, t)| if with_shapes { aircraft_reach(a, t, &times) } else { aircraft_summary(a, t, &times) })
+        .collect();
+    Ok(ReachReport {
         engine: format!("reachguard {}", env!("CARGO_PKG_VERSION")),
         scenario: prepared.scenario.name.clone(),
         times,
@@ -170,18 +181,27 @@ pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachRepo
         layout: LAYOUT,
         aircraft,
         closest,
-    };
-    Ok((report, tubes))
+    })
+}
+
+/// The centres of a tube in world coordinates (the trim added), `[sample][state]`.
+pub fn world_centers(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> Vec<f64> {
+    tube.centers.iter().zip(times).flat_map(|(c, &t)| (c + a.model.trim_at(t)).as_slice().to_vec()).collect()
 }
 
 /// One aircraft's tube as flat arrays in world coordinates (see [`LAYOUT`]).
 pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
-    let centers = tube
-        .centers
-        .iter()
-        .zip(times)
-        .flat_map(|(c, &t)| (c + a.model.trim_at(t)).as_slice().to_vec())
-        .collect();
+    AircraftReach {
+        good_curves: tube.good_curves.clone(),
+        external: tube.external.clone(),
+        internal: tube.internal.clone(),
+        ..aircraft_summary(a, tube, times)
+    }
+}
+
+/// [`aircraft_reach`] without the shapes and good curves (empty).
+fn aircraft_summary(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
+    let centers = world_centers(a, tube, times);
     AircraftReach {
         name: a.name.clone(),
         model: model_report(a.model_kind, &a.model),
@@ -191,9 +211,9 @@ pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> 
         state_dim: tube.n,
         direction_count: tube.direction_count,
         centers,
-        good_curves: tube.good_curves.clone(),
-        external: tube.external.clone(),
-        internal: tube.internal.clone(),
+        good_curves: Vec::new(),
+        external: Vec::new(),
+        internal: Vec::new(),
     }
 }
 

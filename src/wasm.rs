@@ -10,10 +10,11 @@ use serde::Serialize;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
-use crate::drawing::{draw, DrawingOptions, TubeArrays};
+use crate::drawing::{draw, draw_tubes, AircraftDrawing, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
-use crate::report::{aircraft_reach, reach_report_with_tubes, AircraftReach};
-use crate::scenario::{parse_json, parse_scenario, prepare, PreparedScenario, Scenario};
+use crate::reach::ReachTube;
+use crate::report::{aircraft_reach, report_of, AircraftReach};
+use crate::scenario::{parse_json, parse_scenario, prepare, PreparedAircraft, PreparedScenario, Scenario};
 use crate::solve::{certify, compute_tubes, solve as solve_core};
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -186,18 +187,60 @@ pub fn reach(
     reach_js(scenario, options).map_err(into_error)
 }
 
+/// `reach`'s and `solve`'s options as they come from JS.
+#[derive(serde::Deserialize, Default)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+struct ComputeOptionsJs {
+    #[serde(default)]
+    certificate: bool,
+    tubes: Option<bool>,
+    #[serde(default)]
+    draw: Vec<DrawingOptionsJs>,
+}
+
+fn compute_options(options: &JsValue) -> Result<ComputeOptionsJs, Error> {
+    if options.is_undefined() || options.is_null() {
+        return Ok(ComputeOptionsJs::default());
+    }
+    parse_json(&json_text(options, "the options are an object")?)
+}
+
+/// The projections of `tubes` for each of `draws`, as `AircraftDrawing[][]`.
+fn drawings_js(
+    aircraft: &[PreparedAircraft],
+    tubes: &[ReachTube],
+    times: &[f64],
+    draws: &[DrawingOptionsJs],
+) -> Result<JsValue, Error> {
+    let list = Array::new();
+    let position = aircraft.first().map(|a| a.model.position_axes.as_slice());
+    for (i, d) in draws.iter().enumerate() {
+        let draw_one = || -> Result<JsValue, Error> {
+            let options =
+                DrawingOptions { axes: d.axes.resolve(position)?, points: d.points, stride: d.stride };
+            drawings_to_js(draw_tubes(aircraft, tubes, times, &options)?)
+        };
+        list.push(&draw_one().map_err(|e| e.at(&format!("draw[{i}]")))?);
+    }
+    Ok(list.into())
+}
+
 fn reach_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
-    let with_certificate = options.is_object() && get(&options, "certificate")?.is_truthy();
+    let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
-    let (mut report, tubes) = reach_report_with_tubes(&prepared)?;
+    let tubes = compute_tubes(&prepared, &prepared.aircraft)?;
+    let mut report = report_of(&prepared, &tubes, options.tubes.unwrap_or(true))?;
     let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft))?;
     let js = to_js(&report)?;
     set(&js, "aircraft", &aircraft)?;
-    if with_certificate {
+    if options.certificate {
         let certificate = certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?;
         let value = to_js(&certificate)?;
         certificate_arrays_to_js(&value, &certificate.pairs)?;
         set(&js, "certificate", &value)?;
+    }
+    if !options.draw.is_empty() {
+        set(&js, "drawings", &drawings_js(&prepared.aircraft, &tubes, &report.times, &options.draw)?)?;
     }
     Ok(js)
 }
@@ -213,7 +256,7 @@ pub fn solve(
 }
 
 fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
-    let with_tubes = options.is_object() && get(&options, "tubes")?.is_truthy();
+    let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
     let run = solve_core(&prepared)?;
     let js = to_js(&run.report)?;
@@ -221,22 +264,43 @@ fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     if let Some(c) = &run.report.final_certificate {
         certificate_arrays_to_js(&get(&js, "finalCertificate")?, &c.pairs)?;
     }
+    let with_tubes = options.tubes.unwrap_or(false);
+    if !with_tubes && options.draw.is_empty() {
+        return Ok(js);
+    }
+    let times = prepared.grid.times();
+    // The rounds verify outer-only tubes; what is output gets its internal sets too.
+    let finals = match &run.final_tubes {
+        Some((aircraft, _outer)) => Some((aircraft, compute_tubes(&prepared, aircraft)?)),
+        None => None,
+    };
     if with_tubes {
-        let times = prepared.grid.times();
-        let initial =
-            prepared.aircraft.iter().zip(&run.initial_tubes).map(|(a, t)| aircraft_reach(a, t, &times));
+        let of = |aircraft: &[PreparedAircraft], tubes: &[ReachTube]| {
+            tubes_to_js(aircraft.iter().zip(tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect())
+        };
         let tubes = Object::new();
-        set(&tubes, "initial", &tubes_to_js(initial.collect())?)?;
-        let finals = match &run.final_tubes {
-            Some((aircraft, _outer)) => {
-                let tubes = compute_tubes(&prepared, aircraft)?;
-                tubes_to_js(aircraft.iter().zip(&tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect())?
-            }
+        set(&tubes, "initial", &of(&prepared.aircraft, &run.initial_tubes)?)?;
+        let finals_js = match &finals {
+            Some((aircraft, tubes)) => of(aircraft, tubes)?,
             None => JsValue::NULL,
         };
-        set(&tubes, "final", &finals)?;
+        set(&tubes, "final", &finals_js)?;
         set(&tubes, "times", &Float64Array::from(times.as_slice()).into())?;
         set(&js, "tubes", &tubes)?;
+    }
+    if !options.draw.is_empty() {
+        let drawings = Object::new();
+        set(
+            &drawings,
+            "initial",
+            &drawings_js(&prepared.aircraft, &run.initial_tubes, &times, &options.draw)?,
+        )?;
+        let finals_js = match &finals {
+            Some((aircraft, tubes)) => drawings_js(aircraft, tubes, &times, &options.draw)?,
+            None => JsValue::NULL,
+        };
+        set(&drawings, "final", &finals_js)?;
+        set(&js, "drawings", &drawings)?;
     }
     Ok(js)
 }
@@ -256,11 +320,41 @@ pub fn panic_for_tests() {
 #[derive(serde::Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 struct DrawingOptionsJs {
-    axes: Vec<usize>,
+    axes: AxesJs,
     #[serde(default = "default_points")]
     points: usize,
     #[serde(default = "default_stride")]
     stride: usize,
+}
+
+/// Axes to draw: explicit state coordinates, or the first aircraft's position axes, all of them
+/// (`"position"`) or the first two (`"positionPlane"`); the names only where the model is known
+/// (`reach` and `solve`).
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum AxesJs {
+    List(Vec<usize>),
+    Named(String),
+}
+
+impl AxesJs {
+    fn resolve(&self, position_axes: Option<&[usize]>) -> Result<Vec<usize>, Error> {
+        match (self, position_axes) {
+            (AxesJs::List(axes), _) => Ok(axes.clone()),
+            (AxesJs::Named(name), Some(position)) if name == "position" => Ok(position.to_vec()),
+            (AxesJs::Named(name), Some(position)) if name == "positionPlane" => {
+                Ok(position[..2.min(position.len())].to_vec())
+            }
+            (AxesJs::Named(name), _) => Err(Error::new(
+                ErrorCode::InvalidField,
+                format!(
+                    "axes must be a list of state coordinates{}, not {name:?}",
+                    if position_axes.is_some() { ", \"position\" or \"positionPlane\"" } else { "" }
+                ),
+            )
+            .at("axes")),
+        }
+    }
 }
 
 fn default_points() -> usize {
@@ -339,8 +433,12 @@ fn project_js(tubes: JsValue, options: JsValue) -> Result<JsValue, Error> {
             internal: &t.arrays[2],
         })
         .collect();
-    let mut drawings =
-        draw(&views, &DrawingOptions { axes: options.axes, points: options.points, stride: options.stride })?;
+    let axes = options.axes.resolve(None)?;
+    drawings_to_js(draw(&views, &DrawingOptions { axes, points: options.points, stride: options.stride })?)
+}
+
+/// Drawings as a JS array, their numbers as `Float64Array`s.
+fn drawings_to_js(mut drawings: Vec<AircraftDrawing>) -> Result<JsValue, Error> {
     let bulk: Vec<[Vec<f64>; 3]> = drawings
         .iter_mut()
         .map(|d| [std::mem::take(&mut d.centers), std::mem::take(&mut d.outer), std::mem::take(&mut d.inner)])

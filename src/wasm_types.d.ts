@@ -137,6 +137,11 @@ export interface ClosestApproach {
 export interface ReachOptions {
   /** Also certify the tubes (the verifier of `solve`, on the tubes as they are). */
   certificate?: boolean;
+  /** Include the shapes (default true). With `false`, every aircraft's `goodCurves`, `external`
+   * and `internal` are empty: for callers that only draw, it saves copying them. */
+  tubes?: boolean;
+  /** Projections to draw, computed in the module (as `project` would on the tubes). */
+  draw?: DrawingOptions[];
 }
 
 /** The result of `reach`. */
@@ -152,6 +157,8 @@ export interface ReachResult {
   closest: ClosestApproach[];
   /** Only with `{ certificate: true }`. */
   certificate?: Certificate;
+  /** Only with `draw`: per entry of `draw`, the drawings of every aircraft. */
+  drawings?: AircraftDrawing[][];
 }
 
 /** A solver status. */
@@ -237,18 +244,23 @@ export interface SolveResult {
   pareto: { k: number; partOne: StageOutcome; partTwo: StageOutcome }[];
   /** Only with `{ tubes: true }`: the tubes before and after the synthesis. */
   tubes?: { times: Float64Array; initial: AircraftTube[]; final: AircraftTube[] | null };
+  /** Only with `draw`: per entry of `draw`, the drawings of the tubes before and after. */
+  drawings?: { initial: AircraftDrawing[][]; final: AircraftDrawing[][] | null };
 }
 
 /** Options of `solve`. */
 export interface SolveOptions {
   /** Include the initial and final tubes (large). */
   tubes?: boolean;
+  /** Projections of the initial and final tubes to draw, computed in the module. */
+  draw?: DrawingOptions[];
 }
 
 /** Options of `project`. */
 export interface DrawingOptions {
-  /** Two or three distinct state coordinates, e.g. `[0, 1]` for (x, y). */
-  axes: number[];
+  /** Two or three distinct state coordinates, e.g. `[0, 1]` for (x, y). In `reach` and `solve`
+   * also `"position"` (the first aircraft's position axes) or `"positionPlane"` (their first two). */
+  axes: number[] | "position" | "positionPlane";
   /** Boundary points of each 2-D outline (default 64). */
   points?: number;
   /** Draw every `stride`-th sample and the last (default 1). */

@@ -259,16 +259,23 @@ function moveStart(i, dx, dy) {
   });
 }
 
-function numberControl(id, apply) {
+/**
+ * A number input that edits the scenario through `apply`; `current` reads the value it shows,
+ * so a change event without a new value (a blur after the page set it) recomputes nothing.
+ */
+function numberControl(id, current, apply) {
   $(id).addEventListener("change", () => {
-    const v = Number($(id).value);
-    editScenario((s) => apply(s, $(id).value === "" || !Number.isFinite(v) ? $(id).value : v));
+    const text = $(id).value;
+    const v = Number(text);
+    const s = parsedScenario();
+    if (s && text !== "" && v === current(s)) return;
+    editScenario((scenario) => apply(scenario, text === "" || !Number.isFinite(v) ? text : v));
   });
 }
 
-numberControl("separation", (s, v) => { s.separation = v; });
-numberControl("k", (s, v) => { s.synthesis = { ...s.synthesis, k: v }; });
-numberControl("directions", (s, v) => { s.directions = { ...s.directions, count: v }; delete s.directions.vectors; });
+numberControl("separation", (s) => s.separation, (s, v) => { s.separation = v; });
+numberControl("k", (s) => s.synthesis?.k ?? 1, (s, v) => { s.synthesis = { ...s.synthesis, k: v }; });
+numberControl("directions", (s) => s.directions?.count ?? 30, (s, v) => { s.directions = { ...s.directions, count: v }; delete s.directions.vectors; });
 $("method").addEventListener("change", () => editScenario((s) => { s.synthesis = { ...s.synthesis, method: $("method").value }; }));
 $("yielding").addEventListener("change", () => editScenario((s) => { s.synthesis = { ...s.synthesis, yielding: $("yielding").value }; }));
 

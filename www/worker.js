@@ -1,69 +1,85 @@
 // Runs the engine off the main thread, so the page never freezes. Requests (all carry an `id`):
-//   { kind: "reach" | "solve", scenario, views }  compute, then project for the views asked for
-//   { kind: "project", views }                    project the tubes of the last computation again
+//   { kind: "reach" | "solve", scenario, views }  compute, with the projections for the views
+//   { kind: "project", views }                    the last computation for other views
 //   { kind: "export" }                            the last result as JSON text (typed arrays as lists)
 // Replies: { id, ok: true, reply } with typed arrays transferred, or { id, ok: false, error }.
 // `views` lists "plane" (2-D outlines on the first two position axes) and "3d" (3-D shapes on
 // three position axes; models with two position axes draw time as the third axis from "plane").
+// Reach, the view edits make, asks the module for the drawings only (`tubes: false`, `draw`),
+// so no shape matrix crosses into JS; solve keeps its tubes for re-projection and export.
 import init, { reach, solve, project } from "../pkg/reachguard.js";
 
 const ready = init();
 const POINTS = 72; // outline points per sample
 const MAX_3D_SAMPLES = 25; // 3-D ellipsoids per aircraft: more only clutter the view
 
-/** The last computation: its kind, the engine's result and the tubes behind it. */
+/** The last computation: its kind and scenario, and for a solve the result with its tubes. */
 let current = null;
 
-function positionAxes(tubes) {
-  return tubes[0].model.positionAxes;
-}
-
-/** The tube sets of one computation: `before` (original control sets) and `after`. */
-function tubeSets(kind, result) {
-  if (kind === "reach") return { before: result.aircraft, after: null };
-  return { before: result.tubes.initial, after: result.tubes.final };
-}
-
-function drawingsOf(tubes, views) {
-  const axes = positionAxes(tubes);
-  const out = { plane: project(tubes, { axes: axes.slice(0, 2), points: POINTS }) };
-  if (views.includes("3d") && axes.length >= 3) {
-    const samples = tubes[0].centers.length / tubes[0].stateDim;
-    const stride = Math.max(1, Math.ceil(samples / MAX_3D_SAMPLES));
-    out.solid = project(tubes, { axes: axes.slice(0, 3), points: 3, stride });
+function strideFor(scenario) {
+  try {
+    return Math.max(1, Math.ceil((JSON.parse(scenario).samples + 1) / MAX_3D_SAMPLES));
+  } catch {
+    return 1; // the engine reports the malformed JSON
   }
+}
+
+/** The module's drawing requests for `views`: always the plane, the 3-D shapes if asked. */
+function draws(views, scenario) {
+  const out = [{ axes: "positionPlane", points: POINTS }];
+  if (views.includes("3d")) out.push({ axes: "position", points: 3, stride: strideFor(scenario) });
   return out;
 }
 
-function controlSetsOf(kind, result, tubes) {
-  const names = (t) => t.model.inputNames;
-  if (kind === "solve" && result.controlSets.length > 0) {
-    return result.controlSets.map((c, i) => ({ ...c, inputNames: names(tubes.before[i]) }));
-  }
-  return tubes.before.map((t) => ({ name: t.name, original: t.controlSet, synthesised: null, inputNames: names(t) }));
+/** `{ plane, solid }` from the module's drawings for `draws` (solid only on three axes). */
+function sides(drawings, positionAxes) {
+  if (!drawings) return null;
+  return { plane: drawings[0], solid: positionAxes.length >= 3 ? drawings[1] : undefined };
 }
 
-/** What the page draws and reports, without the bulk tubes. */
-function summary(kind, result, tubes, views) {
-  const first = tubes.before[0];
-  const axes = positionAxes(tubes.before);
+function controlSets(kind, result, meta) {
+  const names = (i) => meta[i].model.inputNames;
+  if (kind === "solve" && result.controlSets.length > 0) return result.controlSets.map((c, i) => ({ ...c, inputNames: names(i) }));
+  return meta.map((t, i) => ({ name: t.name, original: t.controlSet, synthesised: null, inputNames: names(i) }));
+}
+
+/** What the page draws and reports. `meta`: the aircraft entries (model, sets) of the result. */
+function summary(kind, result, meta, drawings) {
+  const axes = meta[0].model.positionAxes;
   const reply = {
     kind,
     times: kind === "reach" ? result.times : Array.from(result.tubes.times),
     separation: result.separation,
-    names: tubes.before.map((t) => t.name),
+    names: meta.map((t) => t.name),
     positionAxes: axes,
-    axisNames: axes.map((a) => first.model.stateNames[a]),
+    axisNames: axes.map((a) => meta[0].model.stateNames[a]),
     closest: kind === "reach" ? result.closest : null,
-    before: { certificate: kind === "reach" ? result.certificate : result.initial, ...drawingsOf(tubes.before, views) },
-    after: tubes.after ? { certificate: result.finalCertificate, ...drawingsOf(tubes.after, views) } : null,
-    controlSets: controlSetsOf(kind, result, tubes),
+    before: { certificate: kind === "reach" ? result.certificate : result.initial, ...sides(drawings.initial, axes) },
+    after: drawings.final ? { certificate: result.finalCertificate, ...sides(drawings.final, axes) } : null,
+    controlSets: controlSets(kind, result, meta),
   };
   if (kind === "solve") {
-    const { tubes: _bulk, ...solved } = result;
+    const { tubes: _bulk, drawings: _drawn, ...solved } = result;
     reply.solved = solved;
   }
   return reply;
+}
+
+function computeReach(scenario, views) {
+  const result = reach(scenario, { certificate: true, tubes: false, draw: draws(views, scenario) });
+  return summary("reach", result, result.aircraft, { initial: result.drawings, final: null });
+}
+
+function computeSolve(scenario, views) {
+  const result = solve(scenario, { tubes: true, draw: draws(views, scenario) });
+  return [summary("solve", result, result.tubes.initial, result.drawings), result];
+}
+
+/** A solve's drawings for other views, projected from its tubes. */
+function reprojectSolve(views) {
+  const { result, scenario } = current;
+  const of = (tubes) => tubes && draws(views, scenario).map((d) => project(tubes, { ...d, axes: d.axes === "position" ? tubes[0].model.positionAxes : tubes[0].model.positionAxes.slice(0, 2) }));
+  return summary("solve", result, result.tubes.initial, { initial: of(result.tubes.initial), final: of(result.tubes.final) });
 }
 
 function transferables(reply) {
@@ -76,23 +92,25 @@ function transferables(reply) {
   return out;
 }
 
-/** JSON of the last result: typed arrays become lists, so any JSON reader can load it. */
+/** JSON of the last result, its tubes included: typed arrays become lists. */
 function exportText() {
   if (!current) throw Object.assign(new Error("nothing computed yet"), { code: "invalid_field", path: "" });
-  const plain = (_key, value) => (ArrayBuffer.isView(value) ? Array.from(value) : value);
-  return JSON.stringify({ kind: current.kind, scenario: JSON.parse(current.scenario), result: current.result }, plain);
+  const result = current.kind === "solve" ? current.result : reach(current.scenario, { certificate: true });
+  const { drawings: _drawn, ...plain } = result;
+  const lists = (_key, value) => (ArrayBuffer.isView(value) ? Array.from(value) : value);
+  return JSON.stringify({ kind: current.kind, scenario: JSON.parse(current.scenario), result: plain }, lists);
 }
 
 function handle({ kind, scenario, views = ["plane"] }) {
   if (kind === "export") return { kind, text: exportText() };
   if (kind === "project") {
     if (!current) throw Object.assign(new Error("nothing computed yet"), { code: "invalid_field", path: "" });
-    return summary(current.kind, current.result, current.tubes, views);
+    return current.kind === "solve" ? reprojectSolve(views) : computeReach(current.scenario, views);
   }
-  const result = kind === "reach" ? reach(scenario, { certificate: true }) : solve(scenario, { tubes: true });
-  const tubes = tubeSets(kind, result);
-  current = { kind, scenario, result, tubes };
-  return summary(kind, result, tubes, views);
+  // The last computation is remembered only once it succeeded.
+  const [reply, result] = kind === "reach" ? [computeReach(scenario, views), null] : computeSolve(scenario, views);
+  current = { kind, scenario, result };
+  return reply;
 }
 
 self.onmessage = async ({ data }) => {
@@ -102,7 +120,7 @@ self.onmessage = async ({ data }) => {
     const start = performance.now();
     const reply = handle(data);
     reply.computeMs = performance.now() - start;
-    // The export keeps its arrays (the tubes stay here for the next projection).
+    // Drawings are made fresh for every reply, so their buffers can move to the page.
     self.postMessage({ id, ok: true, reply }, data.kind === "export" ? [] : transferables(reply));
   } catch (e) {
     self.postMessage({ id, ok: false, error: { code: e.code ?? "internal", message: e.message ?? String(e), path: e.path ?? "" } });

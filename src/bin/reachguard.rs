@@ -14,12 +14,9 @@
 use std::io::Write;
 use std::process::ExitCode;
 
-use reachguard::drawing::{draw, AircraftDrawing, DrawingOptions, TubeArrays};
-use reachguard::reach::ReachTube;
-use reachguard::report::{aircraft_reach, reach_report, reach_report_with_tubes, ReachReport};
-use reachguard::scenario::{
-    parse_scenario, prepare, schema_json, PreparedAircraft, PreparedScenario, Scenario,
-};
+use reachguard::drawing::{draw_tubes, DrawingOptions};
+use reachguard::report::{reach_report, reach_report_with_tubes, ReachReport};
+use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
 use reachguard::solve::{certify, compute_tubes, solve, SolveReport};
 use reachguard::{Error, ErrorCode};
 
@@ -122,16 +119,6 @@ fn drawing_options(prepared: &PreparedScenario, args: &[String]) -> Result<Drawi
     Ok(DrawingOptions { axes, points: number("--points", 72)?, stride: number("--stride", 1)? })
 }
 
-fn drawings_of(
-    aircraft: &[PreparedAircraft],
-    tubes: &[ReachTube],
-    times: &[f64],
-    options: &DrawingOptions,
-) -> Result<Vec<AircraftDrawing>, Error> {
-    let reports: Vec<_> = aircraft.iter().zip(tubes).map(|(a, t)| aircraft_reach(a, t, times)).collect();
-    draw(&reports.iter().map(TubeArrays::from).collect::<Vec<_>>(), options)
-}
-
 /// `draw`: the projected tubes and certificate of the original control sets ("before") and,
 /// with `--solve`, of the synthesised ones ("after") with the synthesis outcome.
 fn drawings(prepared: &PreparedScenario, args: &[String]) -> Result<serde_json::Value, Error> {
@@ -139,13 +126,13 @@ fn drawings(prepared: &PreparedScenario, args: &[String]) -> Result<serde_json::
     let times = prepared.grid.times();
     let separation = prepared.scenario.separation;
     let (report, tubes) = reach_report_with_tubes(prepared)?;
-    let before_drawings = drawings_of(&prepared.aircraft, &tubes, &times, &options)?;
+    let before_drawings = draw_tubes(&prepared.aircraft, &tubes, &times, &options)?;
     let (before_certificate, after, synthesis) = if args.iter().any(|a| a == "--solve") {
         let run = solve(prepared)?;
         let after = match &run.final_tubes {
             Some((aircraft, _outer)) => serde_json::json!({
                 "certificate": run.report.final_certificate,
-                "aircraft": drawings_of(aircraft, &compute_tubes(prepared, aircraft)?, &times, &options)?,
+                "aircraft": draw_tubes(aircraft, &compute_tubes(prepared, aircraft)?, &times, &options)?,
             }),
             None => serde_json::Value::Null,
         };

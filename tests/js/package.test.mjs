@@ -84,12 +84,10 @@ function worstScaled(a, b, label) {
   return worst;
 }
 
-// The tubes are the same bit for bit (above). The conic solver's iterates are not: Clarabel
-// evaluates exp and log (exponential cones) with the platform's libm, glibc natively and Rust's
-// libm in wasm, and those differ in the last bits; the interior-point path amplifies that to the
-// accuracy the solver reached (the quadrotor's Part II ends `almost_solved`: 8e-5 in log det).
-// So the synthesis must agree in every decision, and its numbers to 1e-4 (control sets, log det)
-// and 1e-5 (certificate margins, relative to their scale).
+// The tubes are the same bit for bit (above), and so is the synthesis: Clarabel's exponential
+// cones take logarithms, and natively the C library's `log` is routed to libm's (libm-shim), the
+// one wasm32's std uses. Every decision must agree, and every number within 1e-12 (relative to
+// its scale); here that is 0.
 test("solve on both paper scenarios certifies and agrees with the native build", async () => {
   const { solve } = await load();
   for (const name of scenarios) {
@@ -116,7 +114,7 @@ test("solve on both paper scenarios certifies and agrees with the native build",
       "margins",
     );
     console.log(`${name}: solve, control sets within ${worst.toExponential(2)}, margins within ${margins.toExponential(2)} of native`);
-    assert.ok(worst <= 1e-4 && margins <= 1e-5, `${name}: ${worst} ${margins}`);
+    assert.ok(worst <= 1e-12 && margins <= 1e-12, `${name}: control sets within ${worst}, margins within ${margins}`);
   }
 });
 
