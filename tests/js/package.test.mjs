@@ -233,6 +233,31 @@ test("project turns tubes into drawable 2-D outlines and 3-D shapes", async () =
     (e) => e.code === "dimension_mismatch" && e.path === "[0].external");
 });
 
+test("reach and solve draw in the module: the same drawings as project, without the shapes", async () => {
+  const { reach, solve, project } = await load();
+  const text = scenarioText("quadrotor-pair");
+  const full = reach(text);
+  const lean = reach(text, { tubes: false, certificate: true, draw: [{ axes: "positionPlane", points: 40, stride: 10 }, { axes: "position", stride: 50 }] });
+  assert.equal(lean.aircraft[0].external.length, 0, "tubes: false leaves the shapes out");
+  assert.equal(lean.aircraft[0].centers.length, full.aircraft[0].centers.length, "the centres stay");
+  assert.equal(lean.certificate.certified, false);
+  const viaProject = project(full.aircraft, { axes: [0, 1], points: 40, stride: 10 });
+  assert.equal(lean.drawings.length, 2);
+  for (const [i, d] of lean.drawings[0].entries()) {
+    assert.deepEqual(d.samples, viaProject[i].samples);
+    assert.deepEqual(Array.from(d.outer), Array.from(viaProject[i].outer), "the same outlines as project's");
+    assert.deepEqual(Array.from(d.inner), Array.from(viaProject[i].inner));
+  }
+  assert.equal(lean.drawings[1][0].outer.length, 5 * 9, "position: three axes, 3x3 shapes at samples 0, 50, ..., 200");
+  const fixed = solve(scenarioText("fixedwing-pair"), { draw: [{ axes: "position", points: 16, stride: 30 }] });
+  assert.equal(fixed.tubes, undefined, "draw alone brings no tubes");
+  assert.equal(fixed.drawings.initial[0][0].outer.length, 11 * 16 * 2, "fixed-wing: two position axes, outlines");
+  assert.equal(fixed.drawings.final[0][1].samples.length, 11);
+  assert.throws(() => reach(text, { draw: [{ axes: "altitude" }] }), (e) => e.code === "invalid_field" && e.path === "draw[0].axes");
+  assert.throws(() => reach(text, { draw: [{ axes: [0, 1] }], colour: "red" }), (e) => e.code === "invalid_field");
+  assert.throws(() => project(full.aircraft, { axes: "position" }), (e) => e.code === "invalid_field" && e.path === "axes");
+});
+
 test("after a trap inside the module, the next call still works", async () => {
   const { reach, __panicForTests } = await load();
   const before = reach(scenarioText("fixedwing-pair"));
