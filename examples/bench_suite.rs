@@ -15,7 +15,8 @@ use std::time::Instant;
 
 use reachguard::linalg::Mat;
 use reachguard::reach::directions::SplitMix64;
-use reachguard::scenario::{parse_scenario, prepare, PreparedScenario};
+use reachguard::reach::{compute_outer_tube, compute_tube};
+use reachguard::scenario::{parse_scenario, prepare, PreparedScenario, SynthesisMethod};
 use reachguard::solve::{certify, compute_tubes, solve};
 use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
@@ -93,6 +94,39 @@ fn tube_flops(prepared: &PreparedScenario) -> f64 {
             flops_per_step(n, nnz, parts, parts) * (a.directions.len() * prepared.grid.total_steps()) as f64
         })
         .sum()
+}
+
+/// What the peers compute, timed here on the same problem: aircraft A's tube of each paper
+/// scenario (the Ellipsoidal Toolbox's `reach_ea` is external only), and the final stage
+/// programs of every method (cvxpy solves the same exported programs).
+fn peer_comparable(quick: bool) -> Value {
+    let runs = if quick { 1 } else { 15 };
+    let mut out = serde_json::Map::new();
+    for (key, name) in [("quadrotor", "quadrotor-pair"), ("fixedwing", "fixedwing-pair")] {
+        let mut prepared = scenario_file(name);
+        let a = prepared.aircraft[0].clone();
+        let mut stages = serde_json::Map::new();
+        for method in [SynthesisMethod::ScaledInitialSet, SynthesisMethod::MatrixNorm, SynthesisMethod::ExactSupport] {
+            prepared.scenario.synthesis.method = method;
+            let run = solve(&prepared).unwrap();
+            let timed: Vec<Value> = run
+                .stages
+                .iter()
+                .map(|s| json!({ "stage": s.stage, "aircraft": s.aircraft, "solve": time_ms(if quick { 1 } else { 30 }, || s.problem.solve().unwrap()) }))
+                .collect();
+            stages.insert(serde_json::to_value(method).unwrap().as_str().unwrap().to_string(), json!(timed));
+        }
+        out.insert(
+            key.to_string(),
+            json!({
+                "aircraft": a.name,
+                "outer": time_ms(runs, || compute_outer_tube(&a.problem, &prepared.grid, &a.directions).unwrap()),
+                "full": time_ms(runs, || compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap()),
+                "stages": stages,
+            }),
+        );
+    }
+    Value::Object(out)
 }
 
 fn fixed(quick: bool) -> Value {
@@ -251,6 +285,7 @@ fn main() {
         "quick": options.quick,
         "seed": SEED,
         "fixed": fixed(options.quick),
+        "peerComparable": peer_comparable(options.quick),
         "scaling": scaling(options.quick, &options.out),
     });
     let path = options.out.join("native.json");

@@ -20,6 +20,8 @@ cargo build --release --bin reachguard
 node --test tests/js/
 echo "== the page in headless Chromium (node --test tests/browser; screenshots in test-artifacts/browser)"
 node --test tests/browser/
-echo "== Python cross-check of the synthesis (cvxpy + Clarabel, venv in .venv)"
+echo "== Python tests: the synthesis cross-check (cvxpy + Clarabel) and the viser demo (venv in .venv)"
 bash scripts/python-env.sh
 REACHGUARD_BIN="$PWD/target/release/reachguard" .venv/bin/python -m pytest python/tests -q
+echo "== the benchmark run in smoke mode (tiny sizes; report in target/bench-quick/, BENCHMARKS.md untouched)"
+bash scripts/bench.sh --quick

@@ -1,0 +1,346 @@
+"""Writes BENCHMARKS.md and the scaling plots from one run of `scripts/bench.sh` (issue 7).
+
+    python bench/report.py --in DIR --md OUT.md --plots PLOTDIR
+
+DIR holds what the run measured: machine.json, native.json (examples/bench_suite.rs),
+wasm-fixed.json (bench/node-bench.mjs), wasm-scaling.jsonl (bench/wasm-point.mjs, one line per
+scenario), page.json (bench/page-bench.mjs), peers-et.json and peers-cvxpy.json (python/peers/).
+A missing file becomes "not measured" in the report, never a made-up number.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+# Targets of issues 2-5 (ms, bytes).
+TARGETS = {
+    "reach_native": 2.0,
+    "reach_wasm": 5.0,
+    "solve_native": 20.0,
+    "solve_wasm": 40.0,
+    "part_one": 2.0,
+    "page": 50.0,
+    "wasm_bytes": 1_000_000,
+    "wasm_gzip_bytes": 350 * 1024,
+}
+PAPER_SECONDS = 430.0  # the paper's MATLAB time for the quadrotor reach sets, 30 ellipsoids
+SWEEP_AXIS = {"stateDim": "state dimension n", "directions": "directions", "samples": "samples", "aircraft": "aircraft"}
+
+
+def load(directory: Path, name: str):
+    path = directory / name
+    if not path.exists():
+        return None
+    if name.endswith(".jsonl"):
+        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return json.loads(path.read_text())
+
+
+def ms(stat) -> str:
+    """`median (min-max)` of a timing in ms."""
+    if not stat:
+        return "not measured"
+    return f"{stat['median']:.3g} ms ({stat['min']:.3g}-{stat['max']:.3g}, {stat.get('runs', '?')} runs)"
+
+
+def verdict(value, target) -> str:
+    if value is None:
+        return "not measured"
+    return "met" if value < target else f"missed ({value / target:.1f}x)"
+
+
+def machine_section(m) -> list[str]:
+    if not m:
+        return ["Machine: not recorded."]
+    peak = m.get("peakGflops", {})
+    return [
+        f"Machine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, {m.get('memoryGiB', '?')} GiB; "
+        f"{m.get('rustc', '?')}; Node {m.get('node', '?')}; {m.get('chromium', '?')}; "
+        f"measured {m.get('date', '?')}.",
+        "",
+        f"Per-core ceilings used for the achieved rates: scalar code, one multiply and one add per "
+        f"cycle at {m.get('ghz', '?')} GHz: **{peak.get('scalar', float('nan')):.1f} GFlop/s**; "
+        f"the vector units ({m.get('vector', '?')}): {peak.get('vector', float('nan')):.0f} GFlop/s.",
+    ]
+
+
+def targets_section(native, wasm, page) -> list[str]:
+    f = (native or {}).get("fixed", {})
+    rows = [
+        ("reach, quadrotor scenario, native (2 aircraft, 30 directions, 200 samples)", f.get("reach"), TARGETS["reach_native"]),
+        ("reach, same, wasm in Node (result into typed arrays included)", (wasm or {}).get("reach"), TARGETS["reach_wasm"]),
+        ("solve, whole pipeline, native", f.get("solve"), TARGETS["solve_native"]),
+        ("solve, whole pipeline, wasm in Node", (wasm or {}).get("solve"), TARGETS["solve_wasm"]),
+        ("Part I at (tau, l*), native (Clarabel)", f.get("partOne"), TARGETS["part_one"]),
+        ("certificate of the initial tubes, native", f.get("certify"), None),
+        ("page: edit to finished redraw, Chromium", (page or {}).get("total"), TARGETS["page"]),
+    ]
+    out = ["| what | median (min-max) | target | |", "|---|---|---|---|"]
+    for what, stat, target in rows:
+        value = stat["median"] if stat else None
+        out.append(f"| {what} | {ms(stat)} | {f'< {target:g} ms' if target else ''} | {verdict(value, target) if target else ''} |")
+    if wasm:
+        for key, what in (("wasmBytes", "`reachguard_bg.wasm`"), ("wasmGzipBytes", "gzipped (level 9)")):
+            target = TARGETS["wasm_bytes" if key == "wasmBytes" else "wasm_gzip_bytes"]
+            out.append(f"| {what} | {wasm[key]:,} bytes | < {target:,} bytes | {verdict(wasm[key], target)} |")
+    if f.get("reachGflops"):
+        out += ["", f"The reach recursion of the quadrotor scenario does {f['reachFlops'] / 1e6:.1f} Mflop "
+                f"(counted per kernel in `examples/bench_suite.rs`) at **{f['reachGflops']:.2f} GFlop/s**."]
+    if f.get("reach"):
+        out += [f"The paper's MATLAB run of the same reach sets took {PAPER_SECONDS:.0f} s (3.4 GHz): "
+                f"{PAPER_SECONDS * 1e3 / f['reach']['median']:,.0f}x the native median here."]
+    return out
+
+
+def fit_slope(xs, ys) -> float | None:
+    pairs = [(x, y) for x, y in zip(xs, ys) if x > 0 and y and y > 0]
+    if len(pairs) < 2:
+        return None
+    lx, ly = np.log([p[0] for p in pairs]), np.log([p[1] for p in pairs])
+    return float(np.polyfit(lx, ly, 1)[0])
+
+
+def scaling_section(native, wasm_points, plots: Path, link_prefix: str) -> list[str]:
+    if not native or not native.get("scaling"):
+        return ["Scaling: not measured."]
+    wasm_by_name = {p["scenario"]: p for p in (wasm_points or [])}
+    points = native["scaling"]
+    out = [
+        f"Random systems (`random_system` in `examples/bench_suite.rs`, seed {native['seed']}): "
+        "*stable* `A = Q D Q' + K` with `D` uniform in [-2, -0.1] and a skew `K`; *marginal* chains "
+        "of double integrators with a skew velocity coupling; *stiff* like stable with `D` "
+        "log-spaced from -0.1 to -1000. Each sweep varies one size from n = 10, 30 directions, 200 "
+        "samples, 2 aircraft. Reach and verification (the certificate of all pairs) are timed "
+        "natively and in wasm (Node, one process per scenario); synthesis (the whole `solve`, "
+        "two aircraft, up to n = 32, 64 directions, 1000 samples) natively. Peak memory: native "
+        "peak resident set during reach (process baseline included); wasm linear memory at the end "
+        "(it only grows).",
+        "",
+    ]
+    plots.mkdir(parents=True, exist_ok=True)
+    for sweep, axis in SWEEP_AXIS.items():
+        rows = [p for p in points if p["sweep"] == sweep]
+        if not rows:
+            continue
+        key = {"stateDim": "stateDim", "directions": "directions", "samples": "samples", "aircraft": "aircraft"}[sweep]
+        out += [f"### {axis}", "", "| family | " + axis + " | reach native | reach wasm | verify native | verify wasm | synthesis native | synthesis wasm | peak RSS | wasm memory | GFlop/s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        slopes = []
+        for family in sorted({p["family"] for p in rows}):
+            fam = [p for p in rows if p["family"] == family]
+            xs = [p[key] for p in fam]
+            series = {
+                "reach native": [p["reach"]["median"] for p in fam],
+                "reach wasm": [wasm_by_name.get(p["scenario"], {}).get("reach", {}).get("median") for p in fam],
+                "verify native": [p["verify"]["median"] for p in fam],
+                "synthesis native": [(p.get("synthesis") or {}).get("median") for p in fam],
+                "synthesis wasm": [wasm_by_name.get(p["scenario"], {}).get("synthesis", {}).get("median") for p in fam],
+            }
+            for label, ys in series.items():
+                if any(y for y in ys):
+                    ax.loglog([x for x, y in zip(xs, ys) if y], [y for y in ys if y], marker="o", label=f"{family}: {label}")
+                    slope = fit_slope(xs, ys)
+                    if slope is not None:
+                        slopes.append(f"{family} {label} {slope:.2f}")
+            for p in fam:
+                w = wasm_by_name.get(p["scenario"], {})
+                synth = p.get("synthesis")
+                synth_text = f"{synth['median']:.3g} ms ({synth.get('outcome')})" if synth else "-"
+                rss = f"{p['reachPeakBytes'] / 2**20:.0f} MiB" if p.get("reachPeakBytes") else "-"
+                mem = f"{w['memoryBytes'] / 2**20:.0f} MiB" if w.get("memoryBytes") else "-"
+                wasm_reach = f"{w['reach']['median']:.3g} ms" if w.get("reach") else "-"
+                # The wasm verification is reach with the certificate minus reach alone.
+                wasm_verify = f"{w['reachAndVerify']['median'] - w['reach']['median']:.3g} ms" if w.get("reachAndVerify") else "-"
+                wasm_synth = f"{w['synthesis']['median']:.3g} ms" if w.get("synthesis") else "-"
+                out.append(f"| {family} | {p[key]} | {p['reach']['median']:.3g} ms | {wasm_reach} | {p['verify']['median']:.3g} ms | {wasm_verify} | {synth_text} | {wasm_synth} | {rss} | {mem} | {p['reachGflops']:.2f} |")
+        ax.set_xlabel(axis)
+        ax.set_ylabel("time (ms), median")
+        ax.set_title(f"scaling in {axis}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6, ncol=2)
+        fig.tight_layout()
+        name = f"scaling-{sweep}.png"
+        fig.savefig(plots / name, dpi=110)
+        plt.close(fig)
+        out += ["", f"Fitted log-log slopes: {'; '.join(slopes)}.", "", f"![scaling in {axis}]({link_prefix}{name})", ""]
+    return out
+
+
+def stat_s(stat) -> str:
+    return f"{stat['median']:.3g} s ({stat['min']:.3g}-{stat['max']:.3g}, {stat.get('runs', '?')} runs)"
+
+
+def et_section(et, native) -> list[str]:
+    if not et:
+        return ["The Ellipsoidal Toolbox port: not measured."]
+    ours = (native or {}).get("peerComparable", {})
+    out = [
+        f"`reach_ea` / `reach_ia` of `ellipsoidal-toolbox` {et['versions'].get('ellipsoidal-toolbox')} "
+        f"(Python {et['versions'].get('python')}, scipy {et['versions'].get('scipy')}; its ODEs by scipy's "
+        "`solve_ivp` at the package's tolerances) on aircraft A of each paper scenario: the same "
+        "`A`, `B`, initial and control sets, the engine's 30 initial directions (`goodCurves` at "
+        "sample 0) and its sample times (`python/peers/ellipsoidal_toolbox_bench.py`, data from "
+        "`reachguard reach`). Ours: the same aircraft's tube natively (`examples/bench_suite.rs`).",
+        "",
+        "| scenario | peer `reach_ea` (external, all directions) | ours, external only | ratio | ours, external + internal | peer `reach_ia` per direction | peer `reach_ia`, all directions |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, sc in et["scenarios"].items():
+        t = sc["timing"]
+        peer = t["peer_reach_ea_s"]
+        mine = ours.get(key, {})
+        outer = mine.get("outer")
+        ratio = f"**{peer['median'] * 1e3 / outer['median']:,.0f}x**" if outer else "-"
+        ia = t.get("peer_reach_ia_s_per_direction")
+        timed = len(t.get("peer_reach_ia_directions_timed", []))
+        ia_text = f"{stat_s(ia)} ({timed} of {sc['directions']} directions timed)" if ia else "-"
+        extrapolated = t.get("peer_reach_ia_extrapolated_all_directions_s")
+        out.append(
+            f"| {sc['scenario']} (n = {sc['n']}, {sc['samples'] + 1} samples) | {stat_s(peer)} | {ms(outer)} | {ratio} | {ms(mine.get('full'))} | {ia_text} | "
+            f"{f'{extrapolated:,.0f} s (extrapolated)' if extrapolated else '-'} |"
+        )
+    out += [
+        "",
+        "Accuracy against the exact support (an independent quadrature in `python/peers/reference.py`), "
+        "along each approximation's own direction `l(t)` at every sample, relative to the exact "
+        "half-width; and Monte Carlo trajectories (random and extremal, the same for both tools) "
+        "against every external ellipsoid:",
+        "",
+        "| scenario | external excess, median / max: ours | peer | external below the exact support (not outer; > 1e-9 / 1e-6 / 1e-3 rel.): ours | peer | Monte Carlo points outside an external: ours | peer | internal deficit, median: ours | peer | internal above the exact support (not inner): ours | peer |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    def get(d, *keys):
+        for k in keys:
+            if not isinstance(d, dict) or k not in d:
+                return None
+            d = d[k]
+        return d
+
+    def counts(d) -> str:
+        return "/".join(str(v) for v in d.values()) if d else "-"
+
+    def num(v) -> str:
+        return f"{v:.2e}" if v is not None else "-"
+
+    for sc in et["scenarios"].values():
+        ext, inn, mc = sc["accuracy"]["external"], sc["accuracy"]["internal"], sc.get("monte_carlo", {})
+        mc_text = lambda who: f"{counts(get(mc, who, 'violations'))} of {get(mc, who, 'checked') or 0:,}"  # noqa: E731
+        out.append(
+            f"| {sc['scenario']} | {num(get(ext, 'ours', 'excess_rel_median'))} / {num(get(ext, 'ours', 'excess_rel_max'))} | "
+            f"{num(get(ext, 'peer', 'excess_rel_median'))} / {num(get(ext, 'peer', 'excess_rel_max'))} | {counts(get(ext, 'ours', 'below_exact'))} | "
+            f"{counts(get(ext, 'peer', 'below_exact'))} | {mc_text('ours')} | {mc_text('peer')} | {num(get(inn, 'ours', 'deficit_rel_median'))} | "
+            f"{num(get(inn, 'peer', 'deficit_rel_median'))} | {counts(get(inn, 'ours', 'above_exact'))} | {counts(get(inn, 'peer', 'above_exact'))} |"
+        )
+    for sc in et["scenarios"].values():
+        c = sc["accuracy"]["external"]["comparison"]
+        out.append(
+            f"\n{sc['scenario']}: the peer's external support is smaller than ours at {c['peer_tighter']} of "
+            f"{c['peer_tighter'] + c['ours_tighter'] + c['tie']} (direction, sample) pairs, {c['peer_tighter_by_leaving_the_set']} of them "
+            f"by cutting into the reach set; where it is smaller and still outer, by at most {c['peer_sound_gain_rel_max']:.1e} of the half-width."
+        )
+    return out
+
+
+def cvxpy_section(cv, native) -> list[str]:
+    if not cv:
+        return ["cvxpy: not measured."]
+    ours = (native or {}).get("peerComparable", {})
+    out = [
+        "The final stage programs of each method, exported by `reachguard solve --export-problems` and "
+        "rebuilt in cvxpy as the paper writes them (`python/peers/cvxpy_bench.py`); cvxpy's time is "
+        "the whole call, canonicalisation shown apart. Ours: the same exported programs solved by "
+        "the engine's conic builder and Clarabel (`examples/bench_suite.rs`).",
+        "",
+        "| scenario | method | stage | ours | cvxpy + Clarabel (canonicalisation) | ratio | cvxpy + SCS | objective vs ours (rel.) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for key, methods in cv["results"].items():
+        for method, r in methods.items():
+            mine = {(s["stage"], s["aircraft"]): s["solve"] for s in ours.get(key, {}).get("stages", {}).get(method, [])}
+            for st in r.get("stages", []):
+                cl, scs = st["solvers"].get("clarabel", {}), st["solvers"].get("scs", {})
+                own = mine.get((st["stage"], st["aircraft"]))
+                total = cl.get("total_ms")
+                ratio = f"{total['median'] / own['median']:.1f}x" if total and own else "-"
+                agree = cl.get("agreement", {}).get("objective_rel_diff")
+                scs_text = f"{scs['total_ms']['median']:.3g} ms ({scs.get('status')})" if scs.get("total_ms") else "-"
+                out.append(
+                    f"| {key} | {method} | {st['stage']} ({st['aircraft']}, {st['rows']} rows) | {ms(own)} | "
+                    f"{total['median']:.3g} ms ({cl['canon_ms']['median']:.3g}) | {ratio} | {scs_text} | {agree:.1e} |"
+                    if total else f"| {key} | {method} | {st['stage']} | {ms(own)} | - | - | {scs_text} | - |"
+                )
+    return out
+
+
+NOTES = """## Notes (where the time goes, measured before)
+
+- Reach: per direction and step the recursions do about 2.5 kflop of scalar code on 10x10
+  matrices (the count above); the internal set's `M M'` at every sample is the largest single
+  kernel. Any method that stores every shape writes 2 x 30 x 201 x 2 shapes of 100 doubles,
+  19 MB, for the quadrotor scenario: about 2 ms at this machine's memory bandwidth, so the 2 ms
+  target also needs packed (symmetric) storage.
+- wasm: the module is built for size (opt-level "s": with opt-level 3 for the engine's own crate
+  the `.wasm` is 1.03 MB and 420 KB gzipped, over the 1 MB / 350 KiB targets, for about 1.4x the
+  speed) and with `simd128`. In Node `reach` includes copying the shapes into `Float64Array`s.
+- The page: the edit-to-redraw time is the worker's `reach` with certificate and drawings in the
+  module (`tubes: false`, no shape crosses into JS); transfer and drawing take under 10 ms.
+- Synthesis: `solve` runs rounds of Part I + Part II, the final tubes (outer only) and their
+  certificate; the tubes and the certificate are most of it, Clarabel about an eighth.
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--in", dest="directory", required=True, type=Path)
+    parser.add_argument("--md", required=True, type=Path)
+    parser.add_argument("--plots", required=True, type=Path)
+    args = parser.parse_args()
+    d = args.directory
+    machine, native, wasm = load(d, "machine.json"), load(d, "native.json"), load(d, "wasm-fixed.json")
+    wasm_points, page = load(d, "wasm-scaling.jsonl"), load(d, "page.json")
+    et, cv = load(d, "peers-et.json"), load(d, "peers-cvxpy.json")
+    link_prefix = os.path.relpath(args.plots, args.md.parent) + "/"
+    lines = [
+        "# Benchmarks",
+        "",
+        "Generated by `bash scripts/bench.sh` from one run on this machine (`--quick` runs tiny "
+        "sizes into `target/bench-quick/` and leaves this file alone). Timings are medians with "
+        "min-max over the runs stated; ratios to peers come from the same run.",
+        "",
+        *machine_section(machine),
+        "",
+        "## The targets of issues 2-5 (quadrotor scenario)",
+        "",
+        *targets_section(native, wasm, page),
+        "",
+        "## Peers on identical problems",
+        "",
+        "### The Ellipsoidal Toolbox's Python port (`ellipsoidal-toolbox` 1.0.0)",
+        "",
+        *et_section(et, native),
+        "",
+        "### cvxpy on Part I and Part II",
+        "",
+        *cvxpy_section(cv, native),
+        "",
+        "## Scaling",
+        "",
+        *scaling_section(native, wasm_points, args.plots, link_prefix),
+        "",
+        NOTES,
+    ]
+    args.md.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.md} and plots in {args.plots}")
+
+
+if __name__ == "__main__":
+    main()
