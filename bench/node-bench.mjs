@@ -7,6 +7,7 @@ import { readFileSync, writeFileSync } from "node:fs";
 import { gzipSync } from "node:zlib";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
+import { timeCalls } from "./stats.mjs";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
 const { reach, solve } = await import(join(repo, "pkg", "node.mjs"));
@@ -14,24 +15,12 @@ const scenario = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "u
 const quick = process.argv.includes("--quick");
 const jsonAt = process.argv.indexOf("--json");
 
-function stats(fn, warmup, runs) {
-  for (let i = 0; i < warmup; i++) fn();
-  const times = [];
-  for (let i = 0; i < runs; i++) {
-    const t = performance.now();
-    fn();
-    times.push(performance.now() - t);
-  }
-  times.sort((a, b) => a - b);
-  return { median: times[Math.floor(times.length / 2)], min: times[0], max: times.at(-1), runs };
-}
-
 const wasm = readFileSync(join(repo, "pkg", "reachguard_bg.wasm"));
 const result = {
   node: process.version,
-  reach: stats(() => reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
-  reachWithCertificate: stats(() => reach(scenario, { certificate: true }), 1, quick ? 1 : 10),
-  solve: stats(() => solve(scenario), 1, quick ? 1 : 7),
+  reach: timeCalls(() => reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
+  reachWithCertificate: timeCalls(() => reach(scenario, { certificate: true }), 1, quick ? 1 : 10),
+  solve: timeCalls(() => solve(scenario), 1, quick ? 1 : 7),
   wasmBytes: wasm.length,
   wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };

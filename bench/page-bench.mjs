@@ -10,6 +10,7 @@ import { mkdtempSync, rmSync, writeFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
+import { stats } from "./stats.mjs";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
 const runs = Number(process.argv.slice(2).find((a) => /^\d+$/.test(a)) ?? 15);
@@ -26,11 +27,6 @@ function serve() {
     });
     child.on("exit", (code) => reject(new Error(`scripts/serve.mjs exited with ${code}`)));
   });
-}
-
-function stats(values) {
-  const sorted = [...values].sort((a, b) => a - b);
-  return { median: sorted[Math.floor(sorted.length / 2)], min: sorted[0], max: sorted.at(-1), runs: sorted.length };
 }
 
 const fmt = ({ median, min, max }) => `${median.toFixed(1)} ms (${min.toFixed(1)}-${max.toFixed(1)})`;

@@ -120,8 +120,9 @@ def scaling_section(native, wasm_points, plots: Path, link_prefix: str) -> list[
         "of double integrators with a skew velocity coupling; *stiff* like stable with `D` "
         "log-spaced from -0.1 to -1000. Each sweep varies one size from n = 10, 30 directions, 200 "
         "samples, 2 aircraft. Reach and verification (the certificate of all pairs) are timed "
-        "natively and in wasm (Node, one process per scenario); synthesis (the whole `solve`, "
-        "two aircraft, up to n = 32, 64 directions, 1000 samples) natively. Peak memory: native "
+        "natively and in wasm (Node, one process per scenario; in wasm reach and verification are "
+        "one call); synthesis (the whole `solve`, two aircraft, up to n = 32, 64 directions, 1000 "
+        "samples) natively and in wasm. Peak memory: native "
         "peak resident set during reach (process baseline included); wasm linear memory at the end "
         "(it only grows).",
         "",
@@ -132,7 +133,7 @@ def scaling_section(native, wasm_points, plots: Path, link_prefix: str) -> list[
         if not rows:
             continue
         key = {"stateDim": "stateDim", "directions": "directions", "samples": "samples", "aircraft": "aircraft"}[sweep]
-        out += [f"### {axis}", "", "| family | " + axis + " | reach native | reach wasm | verify native | verify wasm | synthesis native | synthesis wasm | peak RSS | wasm memory | GFlop/s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        out += [f"### {axis}", "", "| family | " + axis + " | reach native | reach wasm | verify native | reach + verify wasm | synthesis native | synthesis wasm | peak RSS | wasm memory | GFlop/s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
         slopes = []
         for family in sorted({p["family"] for p in rows}):
@@ -144,10 +145,13 @@ def scaling_section(native, wasm_points, plots: Path, link_prefix: str) -> list[
                 "verify native": [p["verify"]["median"] for p in fam],
                 "synthesis native": [(p.get("synthesis") or {}).get("median") for p in fam],
                 "synthesis wasm": [wasm_by_name.get(p["scenario"], {}).get("synthesis", {}).get("median") for p in fam],
+                "reach + verify wasm": [wasm_by_name.get(p["scenario"], {}).get("reachAndVerify", {}).get("median") for p in fam],
             }
-            for label, ys in series.items():
+            style = {"stable": "-", "marginal": "--", "stiff": ":"}.get(family, "-")
+            for colour, (label, ys) in enumerate(series.items()):
                 if any(y for y in ys):
-                    ax.loglog([x for x, y in zip(xs, ys) if y], [y for y in ys if y], marker="o", label=f"{family}: {label}")
+                    ax.loglog([x for x, y in zip(xs, ys) if y], [y for y in ys if y], marker="o", linestyle=style,
+                              color=f"C{colour}", label=f"{family}: {label}")
                     slope = fit_slope(xs, ys)
                     if slope is not None:
                         slopes.append(f"{family} {label} {slope:.2f}")
@@ -158,8 +162,8 @@ def scaling_section(native, wasm_points, plots: Path, link_prefix: str) -> list[
                 rss = f"{p['reachPeakBytes'] / 2**20:.0f} MiB" if p.get("reachPeakBytes") else "-"
                 mem = f"{w['memoryBytes'] / 2**20:.0f} MiB" if w.get("memoryBytes") else "-"
                 wasm_reach = f"{w['reach']['median']:.3g} ms" if w.get("reach") else "-"
-                # The wasm verification is reach with the certificate minus reach alone.
-                wasm_verify = f"{w['reachAndVerify']['median'] - w['reach']['median']:.3g} ms" if w.get("reachAndVerify") else "-"
+                # The wasm API certifies what it computed, so reach and verification are timed together.
+                wasm_verify = f"{w['reachAndVerify']['median']:.3g} ms" if w.get("reachAndVerify") else "-"
                 wasm_synth = f"{w['synthesis']['median']:.3g} ms" if w.get("synthesis") else "-"
                 out.append(f"| {family} | {p[key]} | {p['reach']['median']:.3g} ms | {wasm_reach} | {p['verify']['median']:.3g} ms | {wasm_verify} | {synth_text} | {wasm_synth} | {rss} | {mem} | {p['reachGflops']:.2f} |")
         ax.set_xlabel(axis)
@@ -203,10 +207,11 @@ def et_section(et, native) -> list[str]:
         ia = t.get("peer_reach_ia_s_per_direction")
         timed = len(t.get("peer_reach_ia_directions_timed", []))
         ia_text = f"{stat_s(ia)} ({timed} of {sc['directions']} directions timed)" if ia else "-"
+        measured = t.get("peer_reach_ia_measured_all_directions_s")
         extrapolated = t.get("peer_reach_ia_extrapolated_all_directions_s")
+        total = f"{measured:,.0f} s (all timed)" if measured else f"{extrapolated:,.0f} s (extrapolated)" if extrapolated else "-"
         out.append(
-            f"| {sc['scenario']} (n = {sc['n']}, {sc['samples'] + 1} samples) | {stat_s(peer)} | {ms(outer)} | {ratio} | {ms(mine.get('full'))} | {ia_text} | "
-            f"{f'{extrapolated:,.0f} s (extrapolated)' if extrapolated else '-'} |"
+            f"| {sc['scenario']} (n = {sc['n']}, {sc['samples'] + 1} samples) | {stat_s(peer)} | {ms(outer)} | {ratio} | {ms(mine.get('full'))} | {ia_text} | {total} |"
         )
     out += [
         "",

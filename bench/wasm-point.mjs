@@ -6,6 +6,7 @@
 import { readFileSync } from "node:fs";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
+import { timeCalls } from "./stats.mjs";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
 const { initSync, reach, solve } = await import(join(repo, "pkg", "reachguard.js"));
@@ -15,17 +16,7 @@ const [file, runsText] = process.argv.slice(2).filter((a) => !a.startsWith("--")
 const runs = Number(runsText ?? 3);
 const text = readFileSync(file, "utf8");
 
-function time(f) {
-  f();
-  const times = [];
-  for (let i = 0; i < runs; i++) {
-    const t = performance.now();
-    f();
-    times.push(performance.now() - t);
-  }
-  times.sort((a, b) => a - b);
-  return { median: times[Math.floor(times.length / 2)], min: times[0], max: times.at(-1), runs };
-}
+const time = (f) => timeCalls(f, 1, runs);
 
 const out = { scenario: JSON.parse(text).name, reach: time(() => reach(text)) };
 out.reachAndVerify = time(() => reach(text, { certificate: true }));
