@@ -106,7 +106,9 @@ fn peer_comparable(quick: bool) -> Value {
         let mut prepared = scenario_file(name);
         let a = prepared.aircraft[0].clone();
         let mut stages = serde_json::Map::new();
-        for method in [SynthesisMethod::ScaledInitialSet, SynthesisMethod::MatrixNorm, SynthesisMethod::ExactSupport] {
+        for method in
+            [SynthesisMethod::ScaledInitialSet, SynthesisMethod::MatrixNorm, SynthesisMethod::ExactSupport]
+        {
             prepared.scenario.synthesis.method = method;
             let run = solve(&prepared).unwrap();
             let timed: Vec<Value> = run
