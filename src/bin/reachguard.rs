@@ -15,7 +15,7 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use reachguard::drawing::{draw_tubes, DrawingOptions};
-use reachguard::report::{reach_report, reach_report_with_tubes, ReachReport};
+use reachguard::report::{reach_report, report_of, ReachReport};
 use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
 use reachguard::solve::{certify, compute_tubes, solve, SolveReport};
 use reachguard::{Error, ErrorCode};
@@ -125,30 +125,42 @@ fn drawings(prepared: &PreparedScenario, args: &[String]) -> Result<serde_json::
     let options = drawing_options(prepared, args)?;
     let times = prepared.grid.times();
     let separation = prepared.scenario.separation;
-    let (report, tubes) = reach_report_with_tubes(prepared)?;
-    let before_drawings = draw_tubes(&prepared.aircraft, &tubes, &times, &options)?;
-    let (before_certificate, after, synthesis) = if args.iter().any(|a| a == "--solve") {
-        let run = solve(prepared)?;
-        let after = match &run.final_tubes {
-            Some((aircraft, _outer)) => serde_json::json!({
-                "certificate": run.report.final_certificate,
-                "aircraft": draw_tubes(aircraft, &compute_tubes(prepared, aircraft)?, &times, &options)?,
-            }),
-            None => serde_json::Value::Null,
-        };
-        let r = &run.report;
-        let synthesis = serde_json::json!({
-            "outcome": r.outcome, "certified": r.certified, "k": r.k, "method": r.method,
-            "roles": r.roles, "encounter": r.encounter, "attempts": r.attempts, "controlSets": r.control_sets,
-        });
-        (serde_json::to_value(&r.initial).map_err(serialisation)?, after, synthesis)
-    } else {
-        let certificate = certify(&prepared.aircraft, &tubes, separation, &[])?;
-        (
-            serde_json::to_value(&certificate).map_err(serialisation)?,
-            serde_json::Value::Null,
-            serde_json::Value::Null,
-        )
+    // With --solve, the synthesis's own initial tubes and certificate are the "before".
+    let run = if args.iter().any(|a| a == "--solve") { Some(solve(prepared)?) } else { None };
+    let computed;
+    let tubes = match &run {
+        Some(run) => &run.initial_tubes,
+        None => {
+            computed = compute_tubes(prepared, &prepared.aircraft)?;
+            &computed
+        }
+    };
+    let report = report_of(prepared, tubes, false)?;
+    let before_drawings = draw_tubes(&prepared.aircraft, tubes, &times, &options)?;
+    let (before_certificate, after, synthesis) = match &run {
+        Some(run) => {
+            let after = match &run.final_tubes {
+                Some((aircraft, _outer)) => serde_json::json!({
+                    "certificate": run.report.final_certificate,
+                    "aircraft": draw_tubes(aircraft, &compute_tubes(prepared, aircraft)?, &times, &options)?,
+                }),
+                None => serde_json::Value::Null,
+            };
+            let r = &run.report;
+            let synthesis = serde_json::json!({
+                "outcome": r.outcome, "certified": r.certified, "k": r.k, "method": r.method,
+                "roles": r.roles, "encounter": r.encounter, "attempts": r.attempts, "controlSets": r.control_sets,
+            });
+            (serde_json::to_value(&r.initial).map_err(serialisation)?, after, synthesis)
+        }
+        None => {
+            let certificate = certify(&prepared.aircraft, tubes, separation, &[])?;
+            (
+                serde_json::to_value(&certificate).map_err(serialisation)?,
+                serde_json::Value::Null,
+                serde_json::Value::Null,
+            )
+        }
     };
     let names = &prepared.aircraft[0].model.state_names;
     Ok(serde_json::json!({

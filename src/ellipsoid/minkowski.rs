@@ -29,21 +29,30 @@ pub fn external_weight(m: &Mat, l: &Vector) -> Option<f64> {
 /// `X = (sum_i a_i) sum_i M_i / a_i`: the external sum of centred ellipsoids tight along `l`
 /// (`rho(l | X) = sum_i rho(l | M_i)` whenever no weight was floored). Written into `out`.
 pub fn external_sum_into(out: &mut Mat, parts: &[&Mat], l: &Vector) {
-    let with_floors: Vec<(&Mat, Option<f64>)> = parts.iter().map(|m| (*m, weight_floor(m))).collect();
-    external_sum_with_floors_into(out, &with_floors, l);
+    let with_floors = parts.iter().map(|m| (*m, weight_floor(m)));
+    external_sum_with_floors_into(out, with_floors, l, &mut Vec::with_capacity(parts.len()));
+    symmetrize_in_place(out);
 }
 
-/// [`external_sum_into`] with each part's [`weight_floor`] given.
-pub fn external_sum_with_floors_into(out: &mut Mat, parts: &[(&Mat, Option<f64>)], l: &Vector) {
+/// [`external_sum_into`] with each part's [`weight_floor`] given, without allocating (`weights`
+/// is scratch) and exactly symmetric when every part is. The parts are walked twice: their
+/// weights, then the sum.
+pub fn external_sum_with_floors_into<'a>(
+    out: &mut Mat,
+    parts: impl Iterator<Item = (&'a Mat, Option<f64>)> + Clone,
+    l: &Vector,
+    weights: &mut Vec<Option<f64>>,
+) {
+    weights.clear();
+    weights.extend(parts.clone().map(|(m, floor)| floor.map(|f| quad_form(m, l).sqrt().max(f))));
+    let total: f64 = weights.iter().flatten().sum();
     out.fill(0.0);
-    let weighted: Vec<(f64, &Mat)> =
-        parts.iter().filter_map(|&(m, floor)| floor.map(|f| (quad_form(m, l).sqrt().max(f), m))).collect();
-    let total: f64 = weighted.iter().map(|(a, _)| a).sum();
-    for (a, m) in weighted {
-        let w = total / a;
-        out.zip_apply(m, |o, v| *o += w * v);
+    for ((m, _), a) in parts.zip(weights.iter()) {
+        if let Some(a) = a {
+            let w = total / a;
+            out.zip_apply(m, |o, v| *o += w * v);
+        }
     }
-    symmetrize_in_place(out);
 }
 
 /// `S H`, where `H = I - 2 w w' / w'w` with `w = from/|from| - to/|to|` is the reflection taking

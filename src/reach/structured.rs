@@ -4,7 +4,7 @@
 //! instead of `n^3`; symmetric results are computed on one triangle and mirrored, so they are
 //! exactly symmetric.
 
-use crate::linalg::{Mat, Vector};
+use crate::linalg::Mat;
 
 /// Above this fill ratio the dense product is faster than skipping zeros.
 const DENSE_FILL: f64 = 0.6;
@@ -49,18 +49,6 @@ impl Transition {
         }
     }
 
-    /// `out = Phi v`.
-    pub fn mul_vec_into(&self, out: &mut Vector, v: &Vector) {
-        match self {
-            Transition::Dense(phi, _) => out.gemv(1.0, phi, v, 0.0),
-            Transition::Sparse(rows) => {
-                for (o, row) in out.iter_mut().zip(rows) {
-                    *o = row.iter().map(|&(j, value)| value * v[j]).sum();
-                }
-            }
-        }
-    }
-
     /// `out = Phi x Phi'` for a symmetric `x`, exactly symmetric; `tmp` is scratch (`n x n`).
     pub fn sandwich_into(&self, out: &mut Mat, x: &Mat, tmp: &mut Mat) {
         match self {
@@ -86,26 +74,6 @@ impl Transition {
             }
         }
         mirror_lower(out);
-    }
-
-    /// `out = t Phi'`.
-    pub fn right_mul_transpose_into(&self, out: &mut Mat, t: &Mat) {
-        match self {
-            Transition::Dense(_, phi_t) => out.gemm(1.0, t, phi_t, 0.0),
-            Transition::Sparse(rows) => {
-                // Column i of the result is sum_j Phi_ij * column j of t.
-                let n = t.nrows();
-                out.fill(0.0);
-                let t_cols: Vec<&[f64]> = t.as_slice().chunks_exact(n).collect();
-                for (out_col, row) in out.as_mut_slice().chunks_exact_mut(n).zip(rows) {
-                    for &(j, v) in row {
-                        for (o, tv) in out_col.iter_mut().zip(t_cols[j]) {
-                            *o += v * tv;
-                        }
-                    }
-                }
-            }
-        }
     }
 }
 
@@ -155,8 +123,6 @@ mod tests {
         let mut out = Mat::zeros(3, 3);
         sparse.left_mul_into(&mut out, &x);
         assert!((&out - &phi * &x).norm() < 1e-14);
-        sparse.right_mul_transpose_into(&mut out, &x);
-        assert!((&out - &x * phi.transpose()).norm() < 1e-14);
         let dense = Transition::new(&Mat::from_element(3, 3, 0.7));
         assert!(matches!(dense, Transition::Dense(..)));
     }
@@ -175,10 +141,6 @@ mod tests {
             t.sandwich_into(&mut out, &x, &mut tmp);
             assert!((&out - &phi * &x * phi.transpose()).norm() < 1e-12);
             assert_eq!(out, out.transpose());
-            let v = Vector::from_fn(4, |i, _| i as f64 - 1.0);
-            let mut pv = Vector::zeros(4);
-            t.mul_vec_into(&mut pv, &v);
-            assert!((pv - &phi * &v).norm() < 1e-14);
         }
         let mut g = Mat::zeros(4, 4);
         gram_into(&mut g, &m);

@@ -11,10 +11,10 @@ use nalgebra::DMatrixView;
 
 use super::structured::gram_into;
 use super::{Propagator, ReachProblem, TimeGrid};
-use crate::ellipsoid::minkowski::{add_aligned_factor_with, weight_floor};
+use crate::ellipsoid::minkowski::{add_aligned_factor_with, external_sum_with_floors_into, weight_floor};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{check_finite, quad_form, sqrt_quad_form, Mat, Vector};
+use crate::linalg::{check_finite, sqrt_quad_form, Mat, Vector};
 
 /// A computed tube in the problem's (deviation) coordinates.
 ///
@@ -171,55 +171,22 @@ fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector
         advance_direction(&p.phi_inv_t, &mut l, &mut ws.l_next);
         // External: X <- ext_sum(Phi X Phi', h W_i) tight along l.
         p.transition.sandwich_into(&mut ws.y, &x, &mut ws.tmp);
-        let floor = weight_floor(&ws.y);
-        let parts = (p.outer_parts.as_slice(), p.outer_floors.as_slice());
-        external_sum_of_step(&mut x, (&ws.y, floor), parts, &l, &mut ws.weights);
-        if !with_internal {
-            if step % substeps == 0 {
-                samples.push(&l, &x, &factor);
+        let y = (&ws.y, weight_floor(&ws.y));
+        let parts = std::iter::once(y).chain(p.outer_parts.iter().zip(p.outer_floors.iter().copied()));
+        external_sum_with_floors_into(&mut x, parts, &l, &mut ws.weights);
+        if with_internal {
+            // Internal: M <- Phi M + sum_i S_i H_i, all images of l aligned.
+            p.transition.left_mul_into(&mut ws.tmp, &factor);
+            std::mem::swap(&mut factor, &mut ws.tmp);
+            alignment_reference(&factor, &p.inner_factors, &l, &mut ws.reference);
+            for (s, image) in p.inner_factors.iter().zip(&mut ws.images) {
+                // S_i is symmetric, so its image of l is S_i l.
+                image.gemv(1.0, s, &l, 0.0);
+                add_aligned_factor_with(&mut factor, s, image, &ws.reference, &mut ws.w, &mut ws.sw);
             }
-            continue;
-        }
-        // Internal: M <- Phi M + sum_i S_i H_i, all images of l aligned.
-        p.transition.left_mul_into(&mut ws.tmp, &factor);
-        std::mem::swap(&mut factor, &mut ws.tmp);
-        alignment_reference(&factor, &p.inner_factors, &l, &mut ws.reference);
-        for (s, image) in p.inner_factors.iter().zip(&mut ws.images) {
-            // S_i is symmetric, so its image of l is S_i l.
-            image.gemv(1.0, s, &l, 0.0);
-            add_aligned_factor_with(&mut factor, s, image, &ws.reference, &mut ws.w, &mut ws.sw);
         }
         if step % substeps == 0 {
             samples.push(&l, &x, &factor);
-        }
-    }
-}
-
-/// `X = ext_sum(Y, h W_1, ...)` tight along `l`, in one pass and without temporaries (the same
-/// sum as [`crate::ellipsoid::minkowski::external_sum_with_floors_into`]); exactly symmetric
-/// when every part is. `weights` is scratch.
-fn external_sum_of_step(
-    out: &mut Mat,
-    (y, y_floor): (&Mat, Option<f64>),
-    (parts, floors): (&[Mat], &[Option<f64>]),
-    l: &Vector,
-    weights: &mut Vec<Option<f64>>,
-) {
-    let weight = |m: &Mat, floor: Option<f64>| floor.map(|f| quad_form(m, l).sqrt().max(f));
-    let a_y = weight(y, y_floor);
-    weights.clear();
-    weights.extend(parts.iter().zip(floors).map(|(m, &f)| weight(m, f)));
-    let total: f64 = a_y.iter().chain(weights.iter().flatten()).sum();
-    match a_y {
-        Some(a) => {
-            out.copy_from(y);
-            *out *= total / a;
-        }
-        None => out.fill(0.0),
-    }
-    for (m, a) in parts.iter().zip(weights.iter()) {
-        if let Some(a) = a {
-            out.zip_apply(m, |o, v| *o += (total / a) * v);
         }
     }
 }
