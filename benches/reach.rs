@@ -6,6 +6,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use reachguard::reach::compute_tube;
 use reachguard::scenario::{parse_scenario, prepare};
 
+/// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn quadrotor_tubes(c: &mut Criterion) {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/quadrotor-pair.json"))
         .expect("the shipped scenario");

@@ -10,6 +10,10 @@ use reachguard::solve::{certify, compute_tubes, solve};
 use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 
+/// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn quadrotor() -> PreparedScenario {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/quadrotor-pair.json"))
         .expect("the shipped scenario");

@@ -22,6 +22,10 @@ use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 use serde_json::{json, Value};
 
+/// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Seed of every random system (documented in BENCHMARKS.md).
 const SEED: u64 = 20261212;
 

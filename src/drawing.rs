@@ -30,10 +30,36 @@ pub struct TubeArrays<'a> {
     pub direction_count: usize,
     /// `[sample][state]`, world coordinates.
     pub centers: &'a [f64],
-    /// `[direction][sample][n*n]` column-major.
+    /// `[direction][sample][shape]`, each shape as `packed` says.
     pub external: &'a [f64],
     /// Same layout.
     pub internal: &'a [f64],
+    /// Whether each shape is packed (the lower triangle, column by column, as a
+    /// [`crate::reach::ReachTube`] stores it) rather than a full column-major `n x n` matrix.
+    pub packed: bool,
+}
+
+impl TubeArrays<'_> {
+    /// Numbers per shape.
+    fn shape_len(&self) -> usize {
+        let n = self.state_dim;
+        if self.packed {
+            n * (n + 1) / 2
+        } else {
+            n * n
+        }
+    }
+
+    /// Entry `(i, j)` of the shape starting at `values[offset]`.
+    fn entry(&self, values: &[f64], offset: usize, i: usize, j: usize) -> f64 {
+        if !self.packed {
+            return values[offset + j * self.state_dim + i];
+        }
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        // Column j of the lower triangle follows columns 0..j, of n, n - 1, ... entries.
+        let column = j * self.state_dim - j * j.saturating_sub(1) / 2;
+        values[offset + column + i - j]
+    }
 }
 
 impl<'a> From<&'a crate::report::AircraftReach> for TubeArrays<'a> {
@@ -45,6 +71,7 @@ impl<'a> From<&'a crate::report::AircraftReach> for TubeArrays<'a> {
             centers: &a.centers,
             external: &a.external,
             internal: &a.internal,
+            packed: false,
         }
     }
 }
@@ -97,6 +124,7 @@ pub fn draw_tubes(
             centers: c,
             external: &t.external,
             internal: &t.internal,
+            packed: true,
         })
         .collect();
     draw(&views, options)
@@ -137,13 +165,14 @@ fn sample_count(t: &TubeArrays<'_>) -> Result<usize> {
         );
     }
     let samples = t.centers.len() / n;
+    let per_shape = t.shape_len();
     for (name, values) in [("external", t.external), ("internal", t.internal)] {
-        if values.len() != t.direction_count * samples * n * n || t.direction_count == 0 {
+        if values.len() != t.direction_count * samples * per_shape || t.direction_count == 0 {
             return Err(Error::new(
                 ErrorCode::DimensionMismatch,
                 format!(
                     "{name} must hold directionCount * samples * n^2 = {} numbers",
-                    t.direction_count * samples * n * n
+                    t.direction_count * samples * per_shape
                 ),
             )
             .at(name));
@@ -179,16 +208,19 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions) -> Result<AircraftDraw
     };
     for &k in &chosen {
         let centre = Vector::from_column_slice(&t.centers[k * n..(k + 1) * n]);
+        let projected_centre = Vector::from_iterator(d, options.axes.iter().map(|&a| centre[a]));
+        // Projecting on coordinate axes keeps the centre's and the shape's entries on them.
         let project = |values: &[f64], dir: usize| -> Result<Ellipsoid> {
-            let offset = (dir * samples + k) * n * n;
-            let shape = Mat::from_column_slice(n, n, &values[offset..offset + n * n]);
-            Ellipsoid::from_parts_unchecked(centre.clone(), shape).project(&options.axes)
+            let offset = (dir * samples + k) * t.shape_len();
+            let axes = &options.axes;
+            let shape = Mat::from_fn(d, d, |r, c| t.entry(values, offset, axes[r], axes[c]));
+            Ok(Ellipsoid::from_parts_unchecked(projected_centre.clone(), shape))
         };
         let externals =
             (0..t.direction_count).map(|dir| project(t.external, dir)).collect::<Result<Vec<_>>>()?;
         let internals =
             (0..t.direction_count).map(|dir| project(t.internal, dir)).collect::<Result<Vec<_>>>()?;
-        drawing.centers.extend(options.axes.iter().map(|&a| centre[a]));
+        drawing.centers.extend(projected_centre.iter());
         if d == 2 {
             for p in outer_outline_2d(&externals, options.points)? {
                 drawing.outer.extend_from_slice(&p);
@@ -247,6 +279,25 @@ mod tests {
         let solid = draw(&tubes, &DrawingOptions { axes: vec![0, 1, 2], points: 3, stride: 10 }).unwrap();
         assert_eq!(solid[1].outer.len(), 3 * 9);
         assert_eq!(solid[1].inner.len(), 3 * 9);
+    }
+
+    #[test]
+    fn drawing_the_packed_tubes_matches_drawing_the_report() {
+        let text = include_str!("../scenarios/quadrotor-pair.json");
+        let mut s = parse_scenario(text).unwrap();
+        s.samples = 20;
+        let prepared = prepare(&s).unwrap();
+        let tubes = crate::solve::compute_tubes(&prepared, &prepared.aircraft).unwrap();
+        let r = crate::report::report_of(&prepared, &tubes, true).unwrap();
+        let from_report: Vec<_> = r.aircraft.iter().map(TubeArrays::from).collect();
+        for axes in [vec![0, 1], vec![2, 0, 1]] {
+            let options = DrawingOptions { axes, points: 40, stride: 3 };
+            let direct = draw_tubes(&prepared.aircraft, &tubes, &prepared.grid.times(), &options).unwrap();
+            let via_report = draw(&from_report, &options).unwrap();
+            for (a, b) in direct.iter().zip(&via_report) {
+                assert_eq!((&a.outer, &a.inner, &a.centers), (&b.outer, &b.inner, &b.centers));
+            }
+        }
     }
 
     #[test]

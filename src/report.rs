@@ -193,10 +193,19 @@ pub fn world_centers(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> V
 pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
     AircraftReach {
         good_curves: tube.good_curves.clone(),
-        external: tube.external.clone(),
-        internal: tube.internal.clone(),
+        external: unpack_all(&tube.external, &tube.propagator.packing),
+        internal: unpack_all(&tube.internal, &tube.propagator.packing),
         ..aircraft_summary(a, tube, times)
     }
+}
+
+/// Packed shapes one after the other, unpacked to full column-major matrices.
+fn unpack_all(packed: &[f64], packing: &crate::reach::lanes::Packing) -> Vec<f64> {
+    let mut out = Vec::with_capacity(packed.len() / packing.len().max(1) * packing.n * packing.n);
+    for shape in packed.chunks_exact(packing.len()) {
+        out.extend(packing.full_to_packed.iter().map(|&p| shape[p]));
+    }
+    out
 }
 
 /// [`aircraft_reach`] without the shapes and good curves (empty).
@@ -273,7 +282,7 @@ impl AtSample<'_> {
     fn inner_candidates(&self, l_pos: &Vector) -> Result<Vec<Ellipsoid>> {
         let l = self.embed(l_pos);
         let mut order: Vec<(f64, usize)> = (0..self.tube.direction_count)
-            .map(|d| (crate::linalg::sqrt_quad_form(&self.tube.internal_shape(d, self.sample), &l), d))
+            .map(|d| (self.tube.internal_half_width(d, self.sample, &l), d))
             .collect();
         order.sort_by(|x, y| y.0.total_cmp(&x.0));
         order

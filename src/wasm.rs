@@ -431,6 +431,7 @@ fn project_js(tubes: JsValue, options: JsValue) -> Result<JsValue, Error> {
             centers: &t.arrays[0],
             external: &t.arrays[1],
             internal: &t.arrays[2],
+            packed: false,
         })
         .collect();
     let axes = options.axes.resolve(None)?;

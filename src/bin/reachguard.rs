@@ -20,6 +20,10 @@ use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenari
 use reachguard::solve::{certify, compute_tubes, solve, SolveReport};
 use reachguard::{Error, ErrorCode};
 
+/// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 const USAGE: &str = "usage: reachguard reach FILE [--output OUT] [--summary] \
 | solve FILE [--output OUT] [--summary] [--method scaledInitialSet|matrixNorm|exactSupport] [--export-problems OUT] \
 | draw FILE [--axes I,J[,K]] [--stride N] [--points P] [--solve] [--method M] [--output OUT] \

@@ -7,9 +7,9 @@
 
 pub mod directions;
 pub mod grid;
+pub mod lanes;
 pub mod projection;
 pub mod propagator;
-pub mod structured;
 pub mod support;
 pub mod tube;
 

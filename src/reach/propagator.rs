@@ -5,7 +5,7 @@
 //! step satisfies `E(F B p, F B P B' F') ⊆ S ⊆ E(F B p, h W)` (constant controls inside;
 //! Cauchy–Schwarz outside, `W` the one-step Gramian of `B P B'`).
 
-use super::structured::Transition;
+use super::lanes::{Packing, SparseRows};
 use super::ReachProblem;
 use crate::dynamics::discretize::discretize;
 use crate::ellipsoid::minkowski::weight_floor;
@@ -17,6 +17,11 @@ use crate::linalg::{psd_sqrt, sqrt_quad_form, Mat, Vector};
 /// drops them, which changes which direction is tight but never the outer property.
 const PINV_CUTOFF: f64 = 1e-13;
 
+/// Entries of `Phi^{-T}` below this fraction of its largest are rounding residue of the
+/// pseudo-inverse (a quadrotor's has 13 of size 1e-17 where `e^{-A' h}` has zeros) and are
+/// skipped: they only tilt the good curve, which any direction may be.
+const GOOD_CURVE_CUTOFF: f64 = 1e-14;
+
 /// Matrices of one recursion step of length `h`, for one problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Propagator {
@@ -26,18 +31,26 @@ pub struct Propagator {
     pub phi: Mat,
     /// `Phi'`.
     pub phi_t: Mat,
-    /// `Phi` with its structural zeros skipped, for the recursions' products.
-    pub transition: Transition,
+    /// `Phi` with its structural zeros skipped, for the recursions' lane kernels.
+    pub phi_rows: SparseRows,
     /// Pseudo-inverse of `Phi'`: advances a good curve, `l_{k+1} = Phi^{-T} l_k`.
     pub phi_inv_t: Mat,
+    /// `Phi^{-T}` with its structural zeros skipped.
+    pub phi_inv_t_rows: SparseRows,
+    /// Packed symmetric storage of dimension `n`.
+    pub packing: Packing,
     /// Centre shift of one step, `sum_i F B_i p_i`.
     pub centre_shift: Vector,
     /// Outer input-set shapes of one step, `h W_i`, one per input channel.
     pub outer_parts: Vec<Mat>,
     /// Their external-sum weight floors (constant, so computed once).
     pub outer_floors: Vec<Option<f64>>,
+    /// `outer_parts`, packed.
+    pub outer_packed: Vec<Vec<f64>>,
     /// Symmetric square roots of the inner input-set shapes, `(F B_i P_i B_i' F')^{1/2}`.
     pub inner_factors: Vec<Mat>,
+    /// `inner_factors` with their zeros skipped.
+    pub inner_rows: Vec<SparseRows>,
     /// Symmetric square root of `X0`.
     pub initial_factor: Mat,
 }
@@ -60,9 +73,17 @@ impl Propagator {
         let outer_floors = outer_parts.iter().map(weight_floor).collect();
         let phi_t = step.phi.transpose();
         let phi_inv_t = pseudo_inverse(&phi_t)?;
+        let packing = Packing::new(n);
         Ok(Propagator {
             h,
-            transition: Transition::new(&step.phi),
+            phi_rows: SparseRows::new(&step.phi),
+            phi_inv_t_rows: SparseRows::with_cutoff(
+                &phi_inv_t,
+                GOOD_CURVE_CUTOFF * crate::linalg::max_abs(&phi_inv_t),
+            ),
+            outer_packed: outer_parts.iter().map(|w| packing.pack(w)).collect(),
+            inner_rows: inner_factors.iter().map(SparseRows::new).collect(),
+            packing,
             phi: step.phi,
             phi_t,
             phi_inv_t,

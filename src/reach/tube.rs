@@ -7,19 +7,19 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
-use nalgebra::DMatrixView;
-
-use super::structured::gram_into;
+use super::lanes::{mul_add, mul_add_lanes, packed_quad_form, unpack, Lane, LANES, ZERO};
 use super::{Propagator, ReachProblem, TimeGrid};
-use crate::ellipsoid::minkowski::{add_aligned_factor_with, external_sum_with_floors_into, weight_floor};
+use crate::ellipsoid::minkowski::WEIGHT_FLOOR;
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{check_finite, sqrt_quad_form, Mat, Vector};
+use crate::linalg::{check_finite, Mat, Vector};
 
 /// A computed tube in the problem's (deviation) coordinates.
 ///
-/// Bulk storage is flat and column-major: the shape for direction `d` at sample `k` occupies
-/// `[(d * (samples + 1) + k) * n * n ..][.. n * n]`; good-curve directions the same with `n`.
+/// Bulk storage is flat: the shape for direction `d` at sample `k` is packed (its lower
+/// triangle, column by column, `np = n (n + 1) / 2` numbers; see [`super::lanes::Packing`]) at
+/// `[(d * (samples + 1) + k) * np ..][.. np]`; good-curve directions the same with `n`. Reports
+/// unpack it to full matrices ([`crate::report::LAYOUT`]).
 #[derive(Debug, Clone)]
 pub struct ReachTube {
     /// The time grid.
@@ -32,7 +32,7 @@ pub struct ReachTube {
     pub centers: Vec<Vector>,
     /// Good-curve directions (unit), `[direction][sample][n]`.
     pub good_curves: Vec<f64>,
-    /// External shapes, `[direction][sample][n x n]` column-major.
+    /// External shapes, `[direction][sample][np]` packed.
     pub external: Vec<f64>,
     /// Internal shapes, same layout; empty for a tube from [`compute_outer_tube`].
     pub internal: Vec<f64>,
@@ -71,22 +71,21 @@ fn compute_tube_parts(
         .collect::<Result<_>>()?;
     let propagator = Propagator::new(problem, grid.step())?;
     let samples = grid.samples + 1;
+    let np = n * (n + 1) / 2;
+    let shapes = if with_internal { initial.len() * samples * np } else { 0 };
     let mut tube = ReachTube {
         grid: *grid,
         n,
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
-        good_curves: Vec::with_capacity(initial.len() * samples * n),
-        external: Vec::with_capacity(initial.len() * samples * n * n),
-        internal: Vec::with_capacity(if with_internal { initial.len() * samples * n * n } else { 0 }),
+        good_curves: vec![0.0; initial.len() * samples * n],
+        external: vec![0.0; initial.len() * samples * np],
+        internal: vec![0.0; shapes],
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
-    for l0 in &initial {
-        propagate_direction(&mut tube, problem, l0, with_internal);
-    }
-    let all_finite =
-        [&tube.external, &tube.internal, &tube.good_curves].iter().all(|v| check_finite(v).is_ok());
+    let threads = worker_threads(initial.len().div_ceil(LANES), initial.len() * samples * np);
+    let all_finite = propagate_all(&mut tube, problem, &initial, with_internal, threads);
     if !all_finite {
         return Err(Error::new(ErrorCode::Numerical, "the tube overflowed; shorten the horizon or the step"));
     }
@@ -120,116 +119,353 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
     out
 }
 
-/// Scratch of one good curve's recursions, allocated once per direction, so the steps allocate
-/// nothing.
-struct Workspace {
-    l_next: Vector,
-    reference: Vector,
-    images: Vec<Vector>,
-    w: Vector,
-    sw: Vector,
-    tmp: Mat,
-    y: Mat,
-    weights: Vec<Option<f64>>,
+/// State and scratch of one batch of [`LANES`] good curves (entry-major lanes, see
+/// [`super::lanes`]), allocated once per batch so that the steps allocate nothing.
+struct Batch {
+    /// `l_k`, `n` lanes.
+    l: Vec<Lane>,
+    l_next: Vec<Lane>,
+    /// `c_ij l_i l_j`, packed, for the quadratic forms along `l`.
+    ll: Vec<Lane>,
+    /// The external shape `X_k`, packed.
+    x: Vec<Lane>,
+    /// `Phi X_k Phi'`, packed.
+    y: Vec<Lane>,
+    /// `n x n` scratch.
+    tmp: Vec<Lane>,
+    /// The internal square-root factor `M_k`, full column-major.
+    m: Vec<Lane>,
+    reference: Vec<Lane>,
+    images: Vec<Vec<Lane>>,
+    w: Vec<Lane>,
+    sw: Vec<Lane>,
+    /// `M_k M_k'`, packed, at the samples.
+    gram: Vec<Lane>,
+    /// Weights of the input parts of the external sum (scratch).
+    part_weights: Vec<[Option<f64>; LANES]>,
+    /// Zero while every stored value is finite (`v * 0` is NaN for an infinite or NaN `v`).
+    probe: Lane,
 }
 
-impl Workspace {
-    fn new(n: usize, inner_parts: usize) -> Self {
-        Workspace {
-            l_next: Vector::zeros(n),
-            reference: Vector::zeros(n),
-            images: vec![Vector::zeros(n); inner_parts],
-            w: Vector::zeros(n),
-            sw: Vector::zeros(n),
-            tmp: Mat::zeros(n, n),
-            y: Mat::zeros(n, n),
-            weights: Vec::with_capacity(inner_parts),
+impl Batch {
+    fn new(p: &Propagator, problem: &ReachProblem, directions: &[Vector]) -> Self {
+        let n = p.packing.n;
+        let l = (0..n).map(|i| std::array::from_fn(|t| directions[t.min(directions.len() - 1)][i])).collect();
+        Batch {
+            l,
+            l_next: vec![ZERO; n],
+            ll: vec![ZERO; p.packing.len()],
+            x: p.packing.pack_lanes(problem.initial.shape()),
+            y: vec![ZERO; p.packing.len()],
+            tmp: vec![ZERO; n * n],
+            m: p.initial_factor.iter().map(|v| [*v; LANES]).collect(),
+            reference: vec![ZERO; n],
+            images: vec![vec![ZERO; n]; p.inner_rows.len()],
+            w: vec![ZERO; n],
+            sw: vec![ZERO; n],
+            gram: vec![ZERO; p.packing.len()],
+            part_weights: Vec::with_capacity(p.outer_packed.len()),
+            probe: ZERO,
         }
     }
 }
 
-/// Runs the recursions (the internal one if `with_internal`) along one good curve, appending
-/// every sample to the tube's storage.
-fn propagate_direction(tube: &mut ReachTube, problem: &ReachProblem, l0: &Vector, with_internal: bool) {
-    let n = tube.n;
+/// Below this many stored numbers per tube (directions x samples x np) one thread does it all:
+/// a thread costs tens of microseconds to start.
+const PARALLEL_MIN_VALUES: usize = 100_000;
+
+/// Runs every batch of [`LANES`] good curves into the tube's storage, on the machine's cores
+/// when the tube is large (natively; wasm has one thread). Batches share nothing but the
+/// read-only step matrices and write disjoint ranges, so the result does not depend on the
+/// thread count. Returns whether every stored value is finite.
+fn propagate_all(
+    tube: &mut ReachTube,
+    problem: &ReachProblem,
+    initial: &[Vector],
+    with_internal: bool,
+    threads: usize,
+) -> bool {
+    let (n, samples) = (tube.n, tube.grid.samples + 1);
     let p = &tube.propagator;
-    let total_steps = tube.grid.total_steps();
-    let substeps = tube.grid.substeps;
-    let mut l = l0.clone();
-    let mut x = problem.initial.shape().clone();
-    let mut factor = p.initial_factor.clone();
-    let mut ws = Workspace::new(n, p.inner_factors.len());
-    let mut samples = Samples {
-        directions: &mut tube.good_curves,
-        external: &mut tube.external,
-        internal: &mut tube.internal,
-        inner: Mat::zeros(n, n),
-        with_internal,
+    let np = p.packing.len();
+    let grid = &tube.grid;
+    let outputs = tube
+        .good_curves
+        .chunks_mut(LANES * samples * n)
+        .zip(tube.external.chunks_mut(LANES * samples * np))
+        .zip(chunks_or_empty(&mut tube.internal, LANES * samples * np, initial.len().div_ceil(LANES)));
+    let jobs: Vec<_> = initial
+        .chunks(LANES)
+        .zip(outputs)
+        .map(|(directions, ((good_curves, external), internal))| {
+            let out = BatchOutput { good_curves, external, internal, samples, n, count: directions.len() };
+            (directions, out)
+        })
+        .collect();
+    let run = |(directions, mut out): (&[Vector], BatchOutput<'_>)| {
+        propagate_batch(p, grid, problem, directions, &mut out, with_internal)
     };
-    samples.push(&l, &x, &factor);
-    for step in 1..=total_steps {
-        advance_direction(&p.phi_inv_t, &mut l, &mut ws.l_next);
-        // External: X <- ext_sum(Phi X Phi', h W_i) tight along l.
-        p.transition.sandwich_into(&mut ws.y, &x, &mut ws.tmp);
-        let y = (&ws.y, weight_floor(&ws.y));
-        let parts = std::iter::once(y).chain(p.outer_parts.iter().zip(p.outer_floors.iter().copied()));
-        external_sum_with_floors_into(&mut x, parts, &l, &mut ws.weights);
+    if threads <= 1 {
+        return jobs.into_iter().map(run).fold(true, |a, b| a & b);
+    }
+    let mut per_thread: Vec<Vec<_>> = (0..threads).map(|_| Vec::new()).collect();
+    for (i, job) in jobs.into_iter().enumerate() {
+        per_thread[i % threads].push(job);
+    }
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = per_thread
+            .into_iter()
+            .map(|jobs| scope.spawn(move || jobs.into_iter().map(run).fold(true, |a, b| a & b)))
+            .collect();
+        // A batch cannot panic (no indexing depends on input values), so `join` only fails if
+        // that is wrong; count such a batch as not finite rather than propagate the panic.
+        handles.into_iter().map(|h| h.join().unwrap_or(false)).fold(true, |a, b| a & b)
+    })
+}
+
+/// `count` chunks of `v` of `size`, or `count` empty slices when `v` is empty (no internals).
+fn chunks_or_empty(v: &mut [f64], size: usize, count: usize) -> Vec<&mut [f64]> {
+    if v.is_empty() {
+        return (0..count).map(|_| <&mut [f64]>::default()).collect();
+    }
+    v.chunks_mut(size).collect()
+}
+
+/// How many threads to run `batches` on for a tube storing `values` numbers per kind.
+fn worker_threads(batches: usize, values: usize) -> usize {
+    if cfg!(target_arch = "wasm32") || values < PARALLEL_MIN_VALUES {
+        return 1;
+    }
+    std::thread::available_parallelism().map_or(1, |n| n.get()).min(batches)
+}
+
+/// Runs the recursions (the internal one if `with_internal`) along the good curves starting at
+/// `directions` (at most [`LANES`]), writing every sample into `out`. Returns whether every
+/// stored value is finite.
+fn propagate_batch(
+    p: &Propagator,
+    grid: &TimeGrid,
+    problem: &ReachProblem,
+    directions: &[Vector],
+    out: &mut BatchOutput<'_>,
+    with_internal: bool,
+) -> bool {
+    let mut b = Batch::new(p, problem, directions);
+    out.store(&mut b, p, 0, with_internal);
+    for step in 1..=grid.total_steps() {
+        advance_directions(p, &mut b);
+        external_step(p, &mut b);
         if with_internal {
-            // Internal: M <- Phi M + sum_i S_i H_i, all images of l aligned.
-            p.transition.left_mul_into(&mut ws.tmp, &factor);
-            std::mem::swap(&mut factor, &mut ws.tmp);
-            alignment_reference(&factor, &p.inner_factors, &l, &mut ws.reference);
-            for (s, image) in p.inner_factors.iter().zip(&mut ws.images) {
-                // S_i is symmetric, so its image of l is S_i l.
-                image.gemv(1.0, s, &l, 0.0);
-                add_aligned_factor_with(&mut factor, s, image, &ws.reference, &mut ws.w, &mut ws.sw);
+            internal_step(p, &mut b);
+        }
+        if step % grid.substeps == 0 {
+            out.store(&mut b, p, step / grid.substeps, with_internal);
+        }
+    }
+    b.probe.iter().all(|v| *v == 0.0)
+}
+
+/// `l <- Phi^{-T} l / |Phi^{-T} l|` per lane; a lane keeps its `l` if that is zero or not finite
+/// (a purely stiff `l`).
+fn advance_directions(p: &Propagator, b: &mut Batch) {
+    p.phi_inv_t_rows.mul_vec(&mut b.l_next, &b.l);
+    let mut norm_sq = ZERO;
+    for v in &b.l_next {
+        mul_add_lanes(&mut norm_sq, v, v);
+    }
+    let mut keep = [false; LANES];
+    let mut inverse = ZERO;
+    for t in 0..LANES {
+        let norm = norm_sq[t].sqrt();
+        keep[t] = !(norm > 0.0 && norm.is_finite());
+        inverse[t] = 1.0 / norm;
+    }
+    for (l, v) in b.l.iter_mut().zip(&b.l_next) {
+        for t in 0..LANES {
+            l[t] = if keep[t] { l[t] } else { v[t] * inverse[t] };
+        }
+    }
+}
+
+/// `X <- ext_sum(Phi X Phi', h W_i)` tight along `l`: `X = (sum a) (Y / a_Y + sum_i h W_i / a_i)`
+/// with `a = sqrt(l' M l)` floored as in [`crate::ellipsoid::minkowski::weight_floor`] (`None` for an exactly zero part).
+fn external_step(p: &Propagator, b: &mut Batch) {
+    let packing = &p.packing;
+    packing.outer_products(&mut b.ll, &b.l);
+    p.phi_rows.sandwich(&mut b.y, &b.x, packing, &mut b.tmp);
+    let q_y = packing.quad_form(&b.y, &b.ll);
+    let size = packing.size(&b.y);
+    let a_y: [Option<f64>; LANES] =
+        std::array::from_fn(|t| (size[t] != 0.0).then(|| q_y[t].sqrt().max(WEIGHT_FLOOR * size[t].sqrt())));
+    b.part_weights.clear();
+    for (w, floor) in p.outer_packed.iter().zip(&p.outer_floors) {
+        let q = packing.quad_form_shared(w, &b.ll);
+        b.part_weights.push(std::array::from_fn(|t| floor.map(|f| q[t].sqrt().max(f))));
+    }
+    let total: Lane =
+        std::array::from_fn(|t| a_y[t].into_iter().chain(b.part_weights.iter().filter_map(|a| a[t])).sum());
+    let coefficient =
+        |a: &[Option<f64>; LANES]| -> Lane { std::array::from_fn(|t| a[t].map_or(0.0, |a| total[t] / a)) };
+    let c_y = coefficient(&a_y);
+    match (p.outer_packed.as_slice(), b.part_weights.as_slice()) {
+        // One input channel (no disturbance): one pass over X.
+        ([w], [a_w]) => {
+            let c_w = coefficient(a_w);
+            for ((x, y), &w) in b.x.iter_mut().zip(&b.y).zip(w) {
+                for t in 0..LANES {
+                    x[t] = c_y[t] * y[t] + c_w[t] * w;
+                }
             }
         }
-        if step % substeps == 0 {
-            samples.push(&l, &x, &factor);
+        (parts, weights) => {
+            for (x, y) in b.x.iter_mut().zip(&b.y) {
+                for t in 0..LANES {
+                    x[t] = c_y[t] * y[t];
+                }
+            }
+            for (w, a) in parts.iter().zip(weights) {
+                let c = coefficient(a);
+                for (x, &w) in b.x.iter_mut().zip(w) {
+                    for t in 0..LANES {
+                        x[t] += c[t] * w;
+                    }
+                }
+            }
         }
     }
 }
 
-/// The common direction every part's image of `l` is turned to: that of `M' l`, or of the first
-/// non-zero input part when `M' l = 0` (a point initial set).
-fn alignment_reference(factor: &Mat, inner: &[Mat], l: &Vector, out: &mut Vector) {
-    out.gemv_tr(1.0, factor, l, 0.0);
-    if out.norm() > 0.0 {
-        return;
-    }
-    if let Some(s) = inner.iter().find(|s| (*s * l).norm() > 0.0) {
-        out.gemv(1.0, s, l, 0.0);
-    }
-}
-
-/// `l <- Phi^{-T} l / |Phi^{-T} l|`; keeps `l` if that is zero or not finite (a purely stiff `l`).
-fn advance_direction(phi_inv_t: &Mat, l: &mut Vector, scratch: &mut Vector) {
-    scratch.gemv(1.0, phi_inv_t, l, 0.0);
-    let norm = scratch.norm();
-    if norm > 0.0 && norm.is_finite() {
-        *scratch /= norm;
-        std::mem::swap(l, scratch);
-    }
-}
-
-/// Appends samples straight into the tube's storage.
-struct Samples<'a> {
-    directions: &'a mut Vec<f64>,
-    external: &'a mut Vec<f64>,
-    internal: &'a mut Vec<f64>,
-    inner: Mat,
-    with_internal: bool,
-}
-
-impl Samples<'_> {
-    fn push(&mut self, l: &Vector, x: &Mat, factor: &Mat) {
-        self.directions.extend_from_slice(l.as_slice());
-        self.external.extend_from_slice(x.as_slice());
-        if self.with_internal {
-            gram_into(&mut self.inner, factor);
-            self.internal.extend_from_slice(self.inner.as_slice());
+/// `M <- Phi M + sum_i S_i H_i`, with reflections `H_i` turning every part's image of `l` onto
+/// the direction of `(Phi M)' l` (see [`crate::ellipsoid::minkowski::add_aligned_factor`]).
+fn internal_step(p: &Propagator, b: &mut Batch) {
+    let n = p.packing.n;
+    p.phi_rows.mul_full(&mut b.tmp, &b.m);
+    std::mem::swap(&mut b.m, &mut b.tmp);
+    for (j, r) in b.reference.iter_mut().enumerate() {
+        let mut acc = ZERO;
+        for (m, l) in b.m[j * n..(j + 1) * n].iter().zip(&b.l) {
+            mul_add_lanes(&mut acc, m, l);
         }
+        *r = acc;
+    }
+    for (s, image) in p.inner_rows.iter().zip(&mut b.images) {
+        // S_i is symmetric, so its image of l is S_i l.
+        s.mul_vec(image, &b.l);
+    }
+    let reference_norm = fall_back_to_an_image(&mut b.reference, &b.images);
+    for ((s, s_full), image) in p.inner_rows.iter().zip(&p.inner_factors).zip(&b.images) {
+        // M += S H = S - 2 (S w) w' / w'w, in one pass over M.
+        let coef = reflection(&mut b.w, image, &b.reference, &reference_norm);
+        s.mul_vec(&mut b.sw, &b.w);
+        for ((m_col, s_col), w) in b.m.chunks_exact_mut(n).zip(s_full.as_slice().chunks_exact(n)).zip(&b.w) {
+            let c: Lane = std::array::from_fn(|t| coef[t] * w[t]);
+            for ((m, &s), sw) in m_col.iter_mut().zip(s_col).zip(&b.sw) {
+                for t in 0..LANES {
+                    m[t] = (m[t] + s) + c[t] * sw[t];
+                }
+            }
+        }
+    }
+}
+
+/// Lane-wise `|r|`, after replacing a zero `r = M' l` (a point initial set) by the first
+/// non-zero image `S_i l`.
+fn fall_back_to_an_image(reference: &mut [Lane], images: &[Vec<Lane>]) -> Lane {
+    let mut norm = lane_norm(reference);
+    for t in 0..LANES {
+        if norm[t] > 0.0 {
+            continue;
+        }
+        if let Some(image) = images.iter().find(|v| v.iter().any(|x| x[t] != 0.0)) {
+            for (r, v) in reference.iter_mut().zip(image) {
+                r[t] = v[t];
+            }
+            norm[t] = lane_norm(reference)[t];
+        }
+    }
+    norm
+}
+
+fn lane_norm(v: &[Lane]) -> Lane {
+    let mut sq = ZERO;
+    for x in v {
+        mul_add_lanes(&mut sq, x, x);
+    }
+    sq.map(f64::sqrt)
+}
+
+/// The Householder vector `w = from/|from| - to/|to|` of the reflection taking `from` onto the
+/// direction of `to`, and its coefficient `-2 / w'w`; lanes with nothing to reflect (a zero or
+/// non-finite vector, or already aligned) get `w = 0` and coefficient 0, which leaves `M` as is.
+fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lane {
+    let from_norm = lane_norm(from);
+    for ((w, f), o) in w.iter_mut().zip(from).zip(to) {
+        for t in 0..LANES {
+            w[t] = f[t] / from_norm[t] + (-1.0 / to_norm[t]) * o[t];
+        }
+    }
+    let ww = lane_norm(w).map(|v| v * v);
+    let mut coef = ZERO;
+    for t in 0..LANES {
+        let (nf, nt) = (from_norm[t], to_norm[t]);
+        let usable =
+            nf > 0.0 && nt > 0.0 && nf.is_finite() && nt.is_finite() && ww[t] > f64::EPSILON * f64::EPSILON;
+        if usable {
+            coef[t] = -2.0 / ww[t];
+        } else {
+            w.iter_mut().for_each(|w| w[t] = 0.0);
+        }
+    }
+    coef
+}
+
+/// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
+/// in [`ReachTube`] (`internal` empty for an outer-only tube).
+struct BatchOutput<'a> {
+    good_curves: &'a mut [f64],
+    external: &'a mut [f64],
+    internal: &'a mut [f64],
+    samples: usize,
+    n: usize,
+    count: usize,
+}
+
+impl BatchOutput<'_> {
+    /// Stores sample `k` of every real lane (`M M'` computed here: only samples need it).
+    fn store(&mut self, b: &mut Batch, p: &Propagator, k: usize, with_internal: bool) {
+        let n = self.n;
+        probe(&mut b.probe, &b.x);
+        probe(&mut b.probe, &b.l);
+        if with_internal {
+            p.packing.gram(&mut b.gram, &b.m);
+            probe(&mut b.probe, &b.gram);
+        }
+        let at = |t: usize| t * self.samples + k;
+        for t in 0..self.count {
+            for (o, l) in self.good_curves[at(t) * n..(at(t) + 1) * n].iter_mut().zip(&b.l) {
+                *o = l[t];
+            }
+        }
+        let np = p.packing.len();
+        store_lanes(self.external, np, |t| at(t) * np, self.count, &b.x);
+        if with_internal {
+            store_lanes(self.internal, np, |t| at(t) * np, self.count, &b.gram);
+        }
+    }
+}
+
+/// Copies lane `t < count` of the packed lane matrix `x` to `storage[start(t)..][..np]`.
+fn store_lanes(storage: &mut [f64], np: usize, start: impl Fn(usize) -> usize, count: usize, x: &[Lane]) {
+    for t in 0..count {
+        for (o, v) in storage[start(t)..start(t) + np].iter_mut().zip(x) {
+            *o = v[t];
+        }
+    }
+}
+
+fn probe(acc: &mut Lane, values: &[Lane]) {
+    for v in values {
+        mul_add(acc, 0.0, v);
     }
 }
 
@@ -268,20 +504,45 @@ impl ReachTube {
         self.grid.samples + 1
     }
 
-    fn shape_offset(&self, d: usize, k: usize) -> usize {
-        (d * self.sample_count() + k) * self.n * self.n
+    fn shape_range(&self, d: usize, k: usize) -> std::ops::Range<usize> {
+        let np = self.propagator.packing.len();
+        let o = (d * self.sample_count() + k) * np;
+        o..o + np
     }
 
-    /// The external shape for direction `d` at sample `k` (no copy). Panics if out of range.
-    pub fn external_shape(&self, d: usize, k: usize) -> DMatrixView<'_, f64> {
-        let o = self.shape_offset(d, k);
-        DMatrixView::from_slice(&self.external[o..o + self.n * self.n], self.n, self.n)
+    /// The external shape for direction `d` at sample `k`, packed (no copy).
+    pub fn external_packed(&self, d: usize, k: usize) -> &[f64] {
+        &self.external[self.shape_range(d, k)]
     }
 
-    /// The internal shape for direction `d` at sample `k` (no copy). Panics if out of range.
-    pub fn internal_shape(&self, d: usize, k: usize) -> DMatrixView<'_, f64> {
-        let o = self.shape_offset(d, k);
-        DMatrixView::from_slice(&self.internal[o..o + self.n * self.n], self.n, self.n)
+    /// The internal shape for direction `d` at sample `k`, packed (no copy).
+    pub fn internal_packed(&self, d: usize, k: usize) -> &[f64] {
+        &self.internal[self.shape_range(d, k)]
+    }
+
+    /// The external shape for direction `d` at sample `k`, unpacked.
+    pub fn external_shape(&self, d: usize, k: usize) -> Mat {
+        unpack(self.external_packed(d, k), &self.propagator.packing)
+    }
+
+    /// The internal shape for direction `d` at sample `k`, unpacked.
+    pub fn internal_shape(&self, d: usize, k: usize) -> Mat {
+        unpack(self.internal_packed(d, k), &self.propagator.packing)
+    }
+
+    /// `sqrt(l' X l)` for the external shape of direction `d` at sample `k` (no copy).
+    pub fn external_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
+        packed_quad_form(self.external_packed(d, k), &self.propagator.packing, l).max(0.0).sqrt()
+    }
+
+    /// `sqrt(l' X l)` for the internal shape of direction `d` at sample `k` (no copy).
+    pub fn internal_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
+        packed_quad_form(self.internal_packed(d, k), &self.propagator.packing, l).max(0.0).sqrt()
+    }
+
+    /// Entry `(i, i)` of the external shape of direction `d` at sample `k`.
+    pub fn external_variance(&self, d: usize, k: usize, i: usize) -> f64 {
+        self.external_packed(d, k)[self.propagator.packing.diagonal[i]]
     }
 
     /// The good-curve direction `l_k` of direction `d` (unit).
@@ -292,12 +553,12 @@ impl ReachTube {
 
     /// The external ellipsoid of direction `d` at sample `k`.
     pub fn external_ellipsoid(&self, d: usize, k: usize) -> Ellipsoid {
-        Ellipsoid::from_parts_unchecked(self.centers[k].clone(), self.external_shape(d, k).into_owned())
+        Ellipsoid::from_parts_unchecked(self.centers[k].clone(), self.external_shape(d, k))
     }
 
     /// The internal ellipsoid of direction `d` at sample `k`.
     pub fn internal_ellipsoid(&self, d: usize, k: usize) -> Ellipsoid {
-        Ellipsoid::from_parts_unchecked(self.centers[k].clone(), self.internal_shape(d, k).into_owned())
+        Ellipsoid::from_parts_unchecked(self.centers[k].clone(), self.internal_shape(d, k))
     }
 
     /// Rigorous upper bound on `rho(l | R(t_k))`, from the per-step outer sets (DESIGN.md §2).
@@ -310,7 +571,7 @@ impl ReachTube {
     /// construction): the least of their supports. Cost `O(directions n^2)`.
     pub fn external_support(&self, l: &Vector, k: usize) -> f64 {
         let external = (0..self.direction_count)
-            .map(|d| sqrt_quad_form(&self.external_shape(d, k), l))
+            .map(|d| self.external_half_width(d, k, l))
             .fold(f64::INFINITY, f64::min);
         l.dot(&self.centers[k]) + external
     }
@@ -326,10 +587,11 @@ impl ReachTube {
     pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
         let p = axes.len();
         let mut blocks = Vec::with_capacity(self.direction_count * p * p);
+        let packing = &self.propagator.packing;
         for d in 0..self.direction_count {
-            let shape = self.external_shape(d, k);
+            let shape = self.external_packed(d, k);
             for &j in axes {
-                blocks.extend(axes.iter().map(|&i| shape[(i, j)]));
+                blocks.extend(axes.iter().map(|&i| shape[packing.full_to_packed[j * self.n + i]]));
             }
         }
         PositionExternals { p, centre, blocks }
@@ -338,9 +600,8 @@ impl ReachTube {
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.
     pub fn inner_support(&self, l: &Vector, k: usize) -> f64 {
         let centre = l.dot(&self.centers[k]);
-        let internal = (0..self.direction_count)
-            .map(|d| sqrt_quad_form(&self.internal_shape(d, k), l))
-            .fold(0.0, f64::max);
+        let internal =
+            (0..self.direction_count).map(|d| self.internal_half_width(d, k, l)).fold(0.0, f64::max);
         centre + internal
     }
 }
@@ -362,5 +623,42 @@ mod tests {
         assert_eq!(outer.good_curves, full.good_curves);
         assert!(outer.internal.is_empty());
         assert_eq!(full.internal.len(), full.external.len());
+    }
+
+    #[test]
+    fn the_tube_does_not_depend_on_the_thread_count() {
+        let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[0];
+        let one = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let mut three = one.clone();
+        three.external.fill(0.0);
+        three.internal.fill(0.0);
+        three.good_curves.fill(0.0);
+        let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, one.n).unwrap()).collect();
+        assert!(propagate_all(&mut three, &a.problem, &unit, true, 3));
+        assert!(one.external == three.external && one.internal == three.internal);
+        assert!(one.good_curves == three.good_curves);
+    }
+
+    #[test]
+    fn packed_accessors_match_the_unpacked_shapes() {
+        let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        s.samples = 10;
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[1];
+        let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let l = Vector::from_fn(tube.n, |i, _| (i as f64 * 0.7).sin() + 0.1);
+        for (d, k) in [(0, 0), (3, 7), (29, 10)] {
+            let (x, m) = (tube.external_shape(d, k), tube.internal_shape(d, k));
+            assert_eq!(x, x.transpose());
+            assert!(
+                (tube.external_half_width(d, k, &l) - crate::linalg::sqrt_quad_form(&x, &l)).abs() < 1e-12
+            );
+            assert!(
+                (tube.internal_half_width(d, k, &l) - crate::linalg::sqrt_quad_form(&m, &l)).abs() < 1e-12
+            );
+            assert_eq!(tube.external_variance(d, k, 4), x[(4, 4)]);
+        }
     }
 }

@@ -165,7 +165,7 @@ fn state_scale(tube: &ReachTube) -> Vector {
     for k in 0..tube.sample_count() {
         for i in 0..n {
             let half_width = (0..tube.direction_count)
-                .map(|d| tube.external_shape(d, k)[(i, i)].max(0.0).sqrt())
+                .map(|d| tube.external_variance(d, k, i).max(0.0).sqrt())
                 .fold(f64::INFINITY, f64::min);
             let half_width = if half_width.is_finite() { half_width } else { 0.0 };
             scale[i] = f64::max(scale[i], tube.centers[k][i].abs() + half_width);
@@ -181,8 +181,10 @@ fn scaled_radius(tube: &ReachTube, scale: &Vector, k: usize) -> f64 {
     let centre = tube.centers[k].component_div(scale).norm();
     let spread = (0..tube.direction_count)
         .map(|d| {
-            let x = tube.external_shape(d, k);
-            (0..tube.n).map(|i| x[(i, i)].max(0.0) / (scale[i] * scale[i])).sum::<f64>().sqrt()
+            (0..tube.n)
+                .map(|i| tube.external_variance(d, k, i).max(0.0) / (scale[i] * scale[i]))
+                .sum::<f64>()
+                .sqrt()
         })
         .fold(f64::INFINITY, f64::min);
     centre + if spread.is_finite() { spread } else { 0.0 }

@@ -93,7 +93,7 @@ impl<'a> WorldTube<'a> {
     fn tightest_external(&self, l_pos: &Vector, k: usize) -> Result<Ellipsoid> {
         let l = self.embed(l_pos);
         let best = (0..self.tube.direction_count)
-            .map(|d| (crate::linalg::sqrt_quad_form(&self.tube.external_shape(d, k), &l), d))
+            .map(|d| (self.tube.external_half_width(d, k, &l), d))
             .min_by(|x, y| x.0.total_cmp(&y.0))
             .map_or(0, |(_, d)| d);
         let e = self.tube.external_ellipsoid(best, k);

@@ -1,0 +1,322 @@
+//! The kernels of the tube recursions, run on [`LANES`] good curves at once.
+//!
+//! Every good curve of a tube goes through the same products with the same step matrices
+//! (`Phi X Phi'`, `Phi M`, `M M'`), only with its own `X`, `M` and `l`. Storing one [`Lane`] per
+//! matrix entry (entry-major, direction-minor) turns each scalar multiply-add into one over
+//! `LANES` independent values, which the compiler keeps in vector registers (SSE2 natively,
+//! `simd128` in wasm). Per lane the arithmetic is the scalar recursion's, in a fixed order, so
+//! native and wasm results agree bit for bit.
+//!
+//! Symmetric matrices are stored packed (the lower triangle, column by column); products with
+//! the step matrix `Phi` skip its structural zeros (a quadrotor's `e^{A h}` has 23 non-zeros of
+//! 100), so `Phi X Phi'` costs about `nnz n + nnz n / 2` multiply-adds instead of `2 n^3`.
+
+use crate::linalg::Mat;
+
+/// Good curves advanced together: four `f64` fill two 128-bit vector registers.
+pub const LANES: usize = 8;
+
+/// One value per good curve of a batch.
+pub type Lane = [f64; LANES];
+
+/// The lane of zeros.
+pub const ZERO: Lane = [0.0; LANES];
+
+/// `acc += v x`, lane-wise.
+#[inline(always)]
+pub fn mul_add(acc: &mut Lane, v: f64, x: &Lane) {
+    for (a, x) in acc.iter_mut().zip(x) {
+        *a += v * x;
+    }
+}
+
+/// `acc += x y`, lane-wise.
+#[inline(always)]
+pub fn mul_add_lanes(acc: &mut Lane, x: &Lane, y: &Lane) {
+    for ((a, x), y) in acc.iter_mut().zip(x).zip(y) {
+        *a += x * y;
+    }
+}
+
+/// A matrix as the non-zeros of each row, `(column, value)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseRows {
+    rows: Vec<Vec<(usize, f64)>>,
+}
+
+impl SparseRows {
+    /// The non-zeros of `m`, row by row.
+    pub fn new(m: &Mat) -> Self {
+        Self::with_cutoff(m, 0.0)
+    }
+
+    /// The entries of `m` larger than `cutoff` in magnitude, row by row.
+    pub fn with_cutoff(m: &Mat, cutoff: f64) -> Self {
+        let rows = (0..m.nrows())
+            .map(|i| (0..m.ncols()).filter(|&j| m[(i, j)].abs() > cutoff).map(|j| (j, m[(i, j)])).collect())
+            .collect();
+        SparseRows { rows }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether the matrix has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Number of stored non-zeros.
+    pub fn nnz(&self) -> usize {
+        self.rows.iter().map(Vec::len).sum()
+    }
+
+    /// `out = A v` for lane vectors (`out` and `v` of length `ncols` / `nrows`).
+    pub fn mul_vec(&self, out: &mut [Lane], v: &[Lane]) {
+        for (o, row) in out.iter_mut().zip(&self.rows) {
+            let mut acc = ZERO;
+            for &(j, a) in row {
+                mul_add(&mut acc, a, &v[j]);
+            }
+            *o = acc;
+        }
+    }
+
+    /// `out = A M` for a square lane matrix `M` (full, column-major, `n x n`).
+    pub fn mul_full(&self, out: &mut [Lane], m: &[Lane]) {
+        let n = self.rows.len();
+        for (m_col, out_col) in m.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+            self.mul_vec(out_col, m_col);
+        }
+    }
+
+    /// `out = A X A'` for a symmetric lane matrix `X` (packed), exactly symmetric; `tmp` is
+    /// scratch of `n x n` lanes.
+    pub fn sandwich(&self, out: &mut [Lane], x: &[Lane], packing: &Packing, tmp: &mut [Lane]) {
+        let n = packing.n;
+        // tmp = A X, column j: (A X)_ij = sum_k A_ik X_kj.
+        for j in 0..n {
+            let column = &packing.full_to_packed[j * n..(j + 1) * n];
+            for (i, row) in self.rows.iter().enumerate() {
+                let mut acc = ZERO;
+                for &(k, a) in row {
+                    mul_add(&mut acc, a, &x[column[k]]);
+                }
+                tmp[j * n + i] = acc;
+            }
+        }
+        // out_ij = sum_k (A X)_ik A_jk, lower triangle only.
+        for (j, row) in self.rows.iter().enumerate() {
+            for i in j..n {
+                let mut acc = ZERO;
+                for &(k, a) in row {
+                    mul_add(&mut acc, a, &tmp[k * n + i]);
+                }
+                out[packing.full_to_packed[j * n + i]] = acc;
+            }
+        }
+    }
+}
+
+/// Index maps between full (`n x n`, column-major) and packed symmetric storage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Packing {
+    /// Dimension `n`.
+    pub n: usize,
+    /// Packed index of every full entry `(i, j)` at `j n + i` (both triangles).
+    pub full_to_packed: Vec<usize>,
+    /// `(i, j)`, `i >= j`, of every packed index.
+    pub entries: Vec<(usize, usize)>,
+    /// Packed indices of the diagonal.
+    pub diagonal: Vec<usize>,
+}
+
+impl Packing {
+    /// The maps for dimension `n`.
+    pub fn new(n: usize) -> Self {
+        let mut full_to_packed = vec![0; n * n];
+        let mut entries = Vec::with_capacity(n * (n + 1) / 2);
+        for j in 0..n {
+            for i in j..n {
+                full_to_packed[j * n + i] = entries.len();
+                full_to_packed[i * n + j] = entries.len();
+                entries.push((i, j));
+            }
+        }
+        let diagonal = (0..n).map(|i| full_to_packed[i * n + i]).collect();
+        Packing { n, full_to_packed, entries, diagonal }
+    }
+
+    /// Number of packed entries, `n (n + 1) / 2`.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether `n = 0`.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The packed form of a symmetric matrix (its lower triangle).
+    pub fn pack(&self, m: &Mat) -> Vec<f64> {
+        self.entries.iter().map(|&(i, j)| m[(i, j)]).collect()
+    }
+
+    /// Broadcasts a symmetric matrix to packed lanes.
+    pub fn pack_lanes(&self, m: &Mat) -> Vec<Lane> {
+        self.entries.iter().map(|&(i, j)| [m[(i, j)]; LANES]).collect()
+    }
+
+    /// `out = M M'` (packed) for a square lane matrix `M` (full, column-major).
+    pub fn gram(&self, out: &mut [Lane], m: &[Lane]) {
+        let n = self.n;
+        for (o, &(i, j)) in out.iter_mut().zip(&self.entries) {
+            let mut acc = ZERO;
+            for k in 0..n {
+                mul_add_lanes(&mut acc, &m[k * n + i], &m[k * n + j]);
+            }
+            *o = acc;
+        }
+    }
+
+    /// `l' X l` lane-wise, with `ll` from [`Packing::outer_products`] of `l`.
+    pub fn quad_form(&self, x: &[Lane], ll: &[Lane]) -> Lane {
+        let mut acc = ZERO;
+        for (x, p) in x.iter().zip(ll) {
+            mul_add_lanes(&mut acc, x, p);
+        }
+        acc
+    }
+
+    /// `l' X l` lane-wise for a matrix shared by all lanes (packed, scalar).
+    pub fn quad_form_shared(&self, x: &[f64], ll: &[Lane]) -> Lane {
+        let mut acc = ZERO;
+        for (&x, p) in x.iter().zip(ll) {
+            mul_add(&mut acc, x, p);
+        }
+        acc
+    }
+
+    /// The products `c_ij l_i l_j` of the packed entries, `c = 1` on the diagonal and 2 off
+    /// it, so that `l' X l = sum_e X_e ll_e`.
+    pub fn outer_products(&self, out: &mut [Lane], l: &[Lane]) {
+        for (o, &(i, j)) in out.iter_mut().zip(&self.entries) {
+            let c = if i == j { 1.0 } else { 2.0 };
+            for t in 0..LANES {
+                o[t] = c * l[i][t] * l[j][t];
+            }
+        }
+    }
+
+    /// Lane-wise size of a packed lane matrix for the external-sum weight floor: its trace, or
+    /// `max_ij |X_ij|` where the trace is not positive (0 only for `X = 0`). For a PSD `X` this
+    /// is [`crate::ellipsoid::minkowski::weight_floor`]'s `max(trace, max |X_ij|)`: the trace is
+    /// the larger.
+    pub fn size(&self, x: &[Lane]) -> Lane {
+        let mut trace = ZERO;
+        for &e in &self.diagonal {
+            for t in 0..LANES {
+                trace[t] += x[e][t];
+            }
+        }
+        for t in 0..LANES {
+            if trace[t].is_nan() || trace[t] <= 0.0 {
+                trace[t] = x.iter().fold(0.0_f64, |m, v| m.max(v[t].abs()));
+            }
+        }
+        trace
+    }
+}
+
+/// Copies lane `t` of a packed lane matrix into a full column-major `n x n` slice.
+#[cfg(test)]
+fn unpack_lane(out: &mut [f64], x: &[Lane], packing: &Packing, t: usize) {
+    for (o, &p) in out.iter_mut().zip(&packing.full_to_packed) {
+        *o = x[p][t];
+    }
+}
+
+/// The full symmetric matrix of a packed one.
+pub fn unpack(packed: &[f64], packing: &Packing) -> Mat {
+    let n = packing.n;
+    Mat::from_iterator(n, n, packing.full_to_packed.iter().map(|&p| packed[p]))
+}
+
+/// `l' X l` for a packed `X` (no copy).
+pub fn packed_quad_form(packed: &[f64], packing: &Packing, l: &crate::linalg::Vector) -> f64 {
+    packed
+        .iter()
+        .zip(&packing.entries)
+        .map(|(x, &(i, j))| if i == j { x * l[i] * l[i] } else { 2.0 * x * l[i] * l[j] })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lanes_of(m: &Mat, scale: [f64; LANES]) -> Vec<Lane> {
+        m.as_slice().iter().map(|v| scale.map(|s| s * v)).collect()
+    }
+
+    #[test]
+    fn lane_kernels_match_the_dense_products_and_are_exactly_symmetric() {
+        let a = Mat::from_row_slice(
+            4,
+            4,
+            &[1.0, 0.5, 0.0, 0.1, 0.0, 1.0, 0.0, 0.0, 0.0, 0.2, 1.0, 0.0, 0.3, 0.0, 0.0, 0.9],
+        );
+        let rows = SparseRows::new(&a);
+        assert_eq!(rows.nnz(), 8);
+        let packing = Packing::new(4);
+        let m = Mat::from_fn(4, 4, |i, j| ((i * 7 + j * 3) % 5) as f64 - 1.5);
+        let x = &m * m.transpose();
+        let scales: [f64; LANES] = std::array::from_fn(|t| [1.0, -2.0, 0.5, 3.0][t % 4] * (1 + t / 4) as f64);
+        let x_lanes: Vec<Lane> = packing.pack(&x).iter().map(|v| scales.map(|s| s * s * v)).collect();
+        let (mut out, mut tmp) = (vec![ZERO; packing.len()], vec![ZERO; 16]);
+        rows.sandwich(&mut out, &x_lanes, &packing, &mut tmp);
+        let expected = &a * &x * a.transpose();
+        let mut full = vec![0.0; 16];
+        for (t, s) in scales.iter().enumerate() {
+            unpack_lane(&mut full, &out, &packing, t);
+            let got = Mat::from_column_slice(4, 4, &full);
+            assert!((&got - &expected * (s * s)).norm() < 1e-11 * (1.0 + s * s));
+            assert_eq!(got, got.transpose());
+        }
+        let m_lanes = lanes_of(&m, scales);
+        let mut am = vec![ZERO; 16];
+        rows.mul_full(&mut am, &m_lanes);
+        let mut gram = vec![ZERO; packing.len()];
+        packing.gram(&mut gram, &m_lanes);
+        for (t, s) in scales.iter().enumerate() {
+            let got: Vec<f64> = am.iter().map(|v| v[t]).collect();
+            assert!((Mat::from_column_slice(4, 4, &got) - &a * &m * *s).norm() < 1e-12 * (1.0 + s.abs()));
+            unpack_lane(&mut full, &gram, &packing, t);
+            assert!((Mat::from_column_slice(4, 4, &full) - &x * (s * s)).norm() < 1e-11 * (1.0 + s * s));
+        }
+    }
+
+    #[test]
+    fn packed_quadratic_forms_traces_and_maxima_match_the_full_ones() {
+        let packing = Packing::new(3);
+        let x = Mat::from_row_slice(3, 3, &[4.0, -1.0, 0.5, -1.0, 3.0, -7.0, 0.5, -7.0, 2.0]);
+        let rows = [[1.0, 0.0, 2.0, -1.0], [0.5, 1.0, 0.0, 1.0], [-1.0, 0.0, 1.0, 3.0]];
+        let l: Vec<Lane> = rows.iter().map(|r| std::array::from_fn(|t| r[t % 4])).collect();
+        let mut ll = vec![ZERO; packing.len()];
+        packing.outer_products(&mut ll, &l);
+        let xl: Vec<Lane> = packing.pack(&x).iter().map(|v| [*v; LANES]).collect();
+        let lane = packing.quad_form(&xl, &ll);
+        let shared = packing.quad_form_shared(&packing.pack(&x), &ll);
+        for t in 0..LANES {
+            let v = crate::linalg::Vector::from_iterator(3, l.iter().map(|li| li[t]));
+            let expected = v.dot(&(&x * &v));
+            assert!((lane[t] - expected).abs() < 1e-12 && (shared[t] - expected).abs() < 1e-12);
+        }
+        assert_eq!(packing.size(&xl)[0], 9.0);
+        let indefinite: Vec<Lane> = xl.iter().map(|v| v.map(|x| -x)).collect();
+        assert_eq!(packing.size(&indefinite)[0], 7.0);
+        assert_eq!(packing.size(&vec![ZERO; 6])[0], 0.0);
+    }
+}
