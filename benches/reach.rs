@@ -7,6 +7,7 @@ use reachguard::reach::compute_tube;
 use reachguard::scenario::{parse_scenario, prepare};
 
 /// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[cfg(not(target_arch = "wasm32"))]
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

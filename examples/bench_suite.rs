@@ -23,6 +23,7 @@ use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 use serde_json::{json, Value};
 
 /// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[cfg(not(target_arch = "wasm32"))]
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

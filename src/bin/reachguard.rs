@@ -21,6 +21,7 @@ use reachguard::solve::{certify, compute_tubes, solve, SolveReport};
 use reachguard::{Error, ErrorCode};
 
 /// Freed memory stays with the process for the next computation (Cargo.toml says why).
+#[cfg(not(target_arch = "wasm32"))]
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
