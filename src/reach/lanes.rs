@@ -199,6 +199,13 @@ impl Packing {
         acc
     }
 
+    /// The products `c_ij l_i l_j` of the packed entries (`c` as in
+    /// [`Packing::outer_products`]): `l' X l` is then a [`dot`] with the packed `X`, so one
+    /// direction costs `n (n + 1) / 2` multiply-adds per shape.
+    pub fn products(&self, l: &[f64]) -> Vec<f64> {
+        self.entries.iter().map(|&(i, j)| if i == j { l[i] * l[i] } else { 2.0 * l[i] * l[j] }).collect()
+    }
+
     /// The products `c_ij l_i l_j` of the packed entries, `c = 1` on the diagonal and 2 off
     /// it, so that `l' X l = sum_e X_e ll_e`.
     pub fn outer_products(&self, out: &mut [Lane], l: &[Lane]) {
@@ -245,12 +252,13 @@ pub fn unpack(packed: &[f64], packing: &Packing) -> Mat {
 }
 
 /// `l' X l` for a packed `X` (no copy).
-pub fn packed_quad_form(packed: &[f64], packing: &Packing, l: &crate::linalg::Vector) -> f64 {
-    packed
-        .iter()
-        .zip(&packing.entries)
-        .map(|(x, &(i, j))| if i == j { x * l[i] * l[i] } else { 2.0 * x * l[i] * l[j] })
-        .sum()
+pub fn packed_quad_form(packed: &[f64], packing: &Packing, l: &[f64]) -> f64 {
+    dot(packed, &packing.products(l))
+}
+
+/// `sum_e a_e b_e`; with `b` from [`Packing::products`] of `l`, the quadratic form `l' A l`.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
-use super::lanes::{mul_add, mul_add_lanes, packed_quad_form, unpack, Lane, LANES, ZERO};
+use super::lanes::{dot, mul_add, mul_add_lanes, packed_quad_form, unpack, Lane, Packing, LANES, ZERO};
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::minkowski::WEIGHT_FLOOR;
 use crate::ellipsoid::Ellipsoid;
@@ -473,25 +473,28 @@ fn probe(acc: &mut Lane, values: &[Lane]) {
 /// column-major) with the world centre: the support along a position direction costs `D p^2`
 /// instead of `D n^2`, which is what the searches for separating directions spend their time on.
 pub struct PositionExternals {
-    p: usize,
+    packing: Packing,
     centre: Vector,
+    /// The blocks, packed.
     blocks: Vec<f64>,
 }
 
 impl PositionExternals {
     /// Upper bound of the world support along position direction `l` (the least external one).
     pub fn support(&self, l: &Vector) -> f64 {
-        let p = self.p;
-        let least = self
-            .blocks
-            .chunks_exact(p * p)
-            .map(|block| {
-                let q: f64 =
-                    (0..p).map(|j| l[j] * (0..p).map(|i| block[j * p + i] * l[i]).sum::<f64>()).sum();
-                q.max(0.0).sqrt()
-            })
-            .fold(f64::INFINITY, f64::min);
-        l.dot(&self.centre) + least
+        l.dot(&self.centre) + least_half_width(&self.blocks, &self.packing, l.as_slice())
+    }
+}
+
+/// `min_d sqrt(l' X_d l)` over packed shapes laid one after the other (`+inf` for none).
+fn least_half_width(shapes: &[f64], packing: &Packing, l: &[f64]) -> f64 {
+    let ll = packing.products(l);
+    let least = shapes.chunks_exact(packing.len()).map(|x| dot(x, &ll)).fold(f64::INFINITY, f64::min);
+    // sqrt is increasing, so the least square root is the root of the least form.
+    if least == f64::INFINITY {
+        least
+    } else {
+        least.max(0.0).sqrt()
     }
 }
 
@@ -532,12 +535,12 @@ impl ReachTube {
 
     /// `sqrt(l' X l)` for the external shape of direction `d` at sample `k` (no copy).
     pub fn external_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        packed_quad_form(self.external_packed(d, k), &self.propagator.packing, l).max(0.0).sqrt()
+        packed_quad_form(self.external_packed(d, k), &self.propagator.packing, l.as_slice()).max(0.0).sqrt()
     }
 
     /// `sqrt(l' X l)` for the internal shape of direction `d` at sample `k` (no copy).
     pub fn internal_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        packed_quad_form(self.internal_packed(d, k), &self.propagator.packing, l).max(0.0).sqrt()
+        packed_quad_form(self.internal_packed(d, k), &self.propagator.packing, l.as_slice()).max(0.0).sqrt()
     }
 
     /// Entry `(i, i)` of the external shape of direction `d` at sample `k`.
@@ -570,10 +573,18 @@ impl ReachTube {
     /// Upper bound on `rho(l | R(t_k))` from the external ellipsoids alone (each is an outer set by
     /// construction): the least of their supports. Cost `O(directions n^2)`.
     pub fn external_support(&self, l: &Vector, k: usize) -> f64 {
-        let external = (0..self.direction_count)
-            .map(|d| self.external_half_width(d, k, l))
-            .fold(f64::INFINITY, f64::min);
-        l.dot(&self.centers[k]) + external
+        self.least_external_support(l, k).0
+    }
+
+    /// [`ReachTube::external_support`] and the direction index of the external attaining it.
+    pub fn least_external_support(&self, l: &Vector, k: usize) -> (f64, usize) {
+        let ll = self.propagator.packing.products(l.as_slice());
+        let (least, d) = (0..self.direction_count)
+            .map(|d| (dot(self.external_packed(d, k), &ll), d))
+            .fold((f64::INFINITY, 0), |best, c| if c.0 < best.0 { c } else { best });
+        // sqrt is increasing, so the least root is the root of the least form.
+        let external = if least == f64::INFINITY { least } else { least.max(0.0).sqrt() };
+        (l.dot(&self.centers[k]) + external, d)
     }
 
     /// Upper bound on `rho(l | R(t_k))` from the outer tube: the least of the external supports
@@ -585,16 +596,16 @@ impl ReachTube {
     /// The external shapes at sample `k` restricted to the coordinates `axes`, with `centre` (the
     /// world centre on those axes), for cheap supports along directions in that subspace.
     pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
-        let p = axes.len();
-        let mut blocks = Vec::with_capacity(self.direction_count * p * p);
+        let block = Packing::new(axes.len());
+        let mut blocks = Vec::with_capacity(self.direction_count * block.len());
         let packing = &self.propagator.packing;
         for d in 0..self.direction_count {
             let shape = self.external_packed(d, k);
-            for &j in axes {
-                blocks.extend(axes.iter().map(|&i| shape[packing.full_to_packed[j * self.n + i]]));
-            }
+            blocks.extend(
+                block.entries.iter().map(|&(i, j)| shape[packing.full_to_packed[axes[j] * self.n + axes[i]]]),
+            );
         }
-        PositionExternals { p, centre, blocks }
+        PositionExternals { packing: block, centre, blocks }
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.

@@ -110,6 +110,8 @@ impl IntervalBound {
         // power = A'^k l; coefficient = Delta^k / k!.
         let mut power = l.clone();
         let mut coefficient = 1.0;
+        // The external that bounds the first order best, for the higher ones.
+        let mut tightest = 0;
         for k in 0..self.order {
             // Inputs: Delta^{k+1} / (k+1)! [rho(B' A'^k l | U)]+.
             let input_coefficient = coefficient * delta / (k + 1) as f64;
@@ -119,12 +121,20 @@ impl IntervalBound {
             }
             power = &self.a_t * &power;
             coefficient = input_coefficient;
-            // The first-order term ("speed times step") dominates: give it the best bound, the
-            // rigorous per-step one included; the externals suffice for the higher orders.
-            let support = if k == 0 && precise {
-                tube.outer_support(&power, j)
+            // The first-order term ("speed times step") dominates: give it the best bound (the
+            // least external support, with `precise` the rigorous per-step one too). The higher
+            // orders carry `Delta^k / k!`: any one external (each is an outer set) bounds them
+            // soundly, and the first order's tightest costs one quadratic form instead of `D`.
+            let support = if k == 0 {
+                let (external, d) = tube.least_external_support(&power, j);
+                tightest = d;
+                if precise {
+                    external.min(tube.support_upper_bound(&power, j))
+                } else {
+                    external
+                }
             } else {
-                tube.external_support(&power, j)
+                power.dot(&tube.centers[j]) + tube.external_half_width(tightest, j, &power)
             };
             total += coefficient * support.max(0.0);
         }
@@ -164,9 +174,11 @@ fn state_scale(tube: &ReachTube) -> Vector {
     let mut scale = Vector::zeros(n);
     for k in 0..tube.sample_count() {
         for i in 0..n {
+            // sqrt is increasing: the root of the least variance is the least root.
             let half_width = (0..tube.direction_count)
-                .map(|d| tube.external_variance(d, k, i).max(0.0).sqrt())
-                .fold(f64::INFINITY, f64::min);
+                .map(|d| tube.external_variance(d, k, i).max(0.0))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
             let half_width = if half_width.is_finite() { half_width } else { 0.0 };
             scale[i] = f64::max(scale[i], tube.centers[k][i].abs() + half_width);
         }
