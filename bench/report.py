@@ -73,10 +73,11 @@ def machine_section(m) -> list[str]:
     ]
 
 
-def targets_section(native, wasm, page) -> list[str]:
+def targets_section(native, wasm, page, m=None) -> list[str]:
     f = (native or {}).get("fixed", {})
     rows = [
         ("reach, quadrotor scenario, native (2 aircraft, 30 directions, 200 samples)", f.get("reach"), TARGETS["reach_native"]),
+        ("reach, same, native, one thread (`REACHGUARD_THREADS=1`)", f.get("reachOneThread"), TARGETS["reach_native"]),
         ("reach, same, wasm in Node (result into typed arrays included)", (wasm or {}).get("reach"), TARGETS["reach_wasm"]),
         ("solve, whole pipeline, native", f.get("solve"), TARGETS["solve_native"]),
         ("solve, whole pipeline, wasm in Node", (wasm or {}).get("solve"), TARGETS["solve_wasm"]),
@@ -94,7 +95,9 @@ def targets_section(native, wasm, page) -> list[str]:
             out.append(f"| {what} | {wasm[key]:,} bytes | < {target:,} bytes | {verdict(wasm[key], target)} |")
     if f.get("reachGflops"):
         out += ["", f"The reach recursion of the quadrotor scenario does {f['reachFlops'] / 1e6:.1f} Mflop "
-                f"(counted per kernel in `examples/bench_suite.rs`) at **{f['reachGflops']:.2f} GFlop/s**."]
+                f"(counted per kernel in `examples/bench_suite.rs`) at **{f['reachGflops']:.2f} GFlop/s** "
+                f"on {(m or {}).get('cores', '?')} cores (natively a tube's batches of 8 directions share the "
+                "cores; wasm has one thread)."]
     if f.get("reach"):
         out += [f"The paper's MATLAB run of the same reach sets took {PAPER_SECONDS:.0f} s (3.4 GHz): "
                 f"{PAPER_SECONDS * 1e3 / f['reach']['median']:,.0f}x the native median here."]
@@ -193,10 +196,12 @@ def et_section(et, native) -> list[str]:
         "`solve_ivp` at the package's tolerances) on aircraft A of each paper scenario: the same "
         "`A`, `B`, initial and control sets, the engine's 30 initial directions (`goodCurves` at "
         "sample 0) and its sample times (`python/peers/ellipsoidal_toolbox_bench.py`, data from "
-        "`reachguard reach`). Ours: the same aircraft's tube natively (`examples/bench_suite.rs`).",
+        "`reachguard reach`). Ours: the same aircraft's tube natively (`examples/bench_suite.rs`), on "
+        "all cores (the batches of 8 directions split over the threads) and on one thread "
+        "(`REACHGUARD_THREADS=1`); the peer runs on one.",
         "",
-        "| scenario | peer `reach_ea` (external, all directions) | ours, external only | ratio | ours, external + internal | peer `reach_ia` per direction | peer `reach_ia`, all directions |",
-        "|---|---|---|---|---|---|---|",
+        "| scenario | peer `reach_ea` (external, all directions) | ours, external only | ratio | ours, external only, one thread | ratio | ours, external + internal | peer `reach_ia` per direction | peer `reach_ia`, all directions |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for key, sc in et["scenarios"].items():
         t = sc["timing"]
@@ -204,6 +209,8 @@ def et_section(et, native) -> list[str]:
         mine = ours.get(key, {})
         outer = mine.get("outer")
         ratio = f"**{peer['median'] * 1e3 / outer['median']:,.0f}x**" if outer else "-"
+        single = mine.get("outerOneThread")
+        single_ratio = f"**{peer['median'] * 1e3 / single['median']:,.0f}x**" if single else "-"
         ia = t.get("peer_reach_ia_s_per_direction")
         timed = len(t.get("peer_reach_ia_directions_timed", []))
         ia_text = f"{stat_s(ia)} ({timed} of {sc['directions']} directions timed)" if ia else "-"
@@ -211,7 +218,7 @@ def et_section(et, native) -> list[str]:
         extrapolated = t.get("peer_reach_ia_extrapolated_all_directions_s")
         total = f"{measured:,.0f} s (all timed)" if measured else f"{extrapolated:,.0f} s (extrapolated)" if extrapolated else "-"
         out.append(
-            f"| {sc['scenario']} (n = {sc['n']}, {sc['samples'] + 1} samples) | {stat_s(peer)} | {ms(outer)} | {ratio} | {ms(mine.get('full'))} | {ia_text} | {total} |"
+            f"| {sc['scenario']} (n = {sc['n']}, {sc['samples'] + 1} samples) | {stat_s(peer)} | {ms(outer)} | {ratio} | {ms(single)} | {single_ratio} | {ms(mine.get('full'))} | {ia_text} | {total} |"
         )
     out += [
         "",
@@ -325,7 +332,7 @@ def main() -> None:
         "",
         "## The targets of issues 2-5 (quadrotor scenario)",
         "",
-        *targets_section(native, wasm, page),
+        *targets_section(native, wasm, page, machine),
         "",
         "## Peers on identical problems",
         "",

@@ -72,19 +72,44 @@ fn scenario_file(name: &str) -> PreparedScenario {
     prepare(&parse_scenario(&std::fs::read_to_string(path).unwrap()).unwrap()).unwrap()
 }
 
-/// Flops of one step of one direction of the tube recursions (both), counted from the kernels
-/// in `src/reach/`: `Phi^{-T} l` (dense), `Phi X Phi'` (`nnz` non-zeros of `Phi`, one
-/// triangle of the second product), the external sum's weights and sum, `Phi M`, the alignment
-/// and one reflection per inner part, and the sample's `M M'` (one triangle).
-fn flops_per_step(n: usize, nnz: usize, inner_parts: usize, outer_parts: usize) -> f64 {
-    let (n, nnz) = (n as f64, nnz as f64);
-    let advance = 2.0 * n * n;
-    let sandwich = 2.0 * nnz * n + nnz * n;
-    let external = (1.0 + outer_parts as f64) * (2.0 * n * n + 2.0 * n * n);
-    let internal =
-        2.0 * nnz * n + 2.0 * n * n + inner_parts as f64 * (2.0 * n * n + n * n + 2.0 * n * n + 2.0 * n * n);
-    let gram = n * n * (n + 1.0);
-    advance + sandwich + external + internal + gram
+/// Flops of the tube recursions (both), per direction: counted from the lane kernels in
+/// `src/reach/` with the step matrices' actual non-zeros (`p`): per step `Phi^{-T} l` and its
+/// norm, `Phi X Phi'`, the products `l_i l_j`, the weights' quadratic forms and the external
+/// sum; `Phi M`, `M' l`, per inner part `S l`, the reflection and `M += S H`; per sample `M M'`
+/// (one triangle). Square roots and divisions count one each.
+fn tube_flops_per_direction(p: &reachguard::reach::Propagator, steps: usize, samples: usize) -> f64 {
+    let n = p.kernel.packing.n as f64;
+    let np = p.kernel.packing.len() as f64;
+    let parts = p.kernel.outer_packed.len() as f64;
+    let advance = 2.0 * p.kernel.phi_inv_t_rows.nnz() as f64 + 2.0 * n + 1.0 + n;
+    let external = 2.0 * p.kernel.phi_rows.sandwich_madds() as f64
+        + 2.0 * np
+        + 2.0 * np * (1.0 + parts)
+        + n
+        + np * (1.0 + 2.0 * parts)
+        + 4.0 * (1.0 + parts);
+    let inner: f64 = p
+        .kernel
+        .inner_rows
+        .iter()
+        .map(|s| 2.0 * s.nnz() as f64 * 2.0 + 2.0 * n * 3.0 + 3.0 * n * n + n)
+        .sum();
+    let internal = 2.0 * p.kernel.phi_rows.nnz() as f64 * n + 2.0 * n * n + inner;
+    let gram = 2.0 * n * np;
+    (advance + external + internal) * steps as f64 + gram * samples as f64
+}
+
+/// Runs `f` with the tubes capped at one thread (see `reachguard::reach::tube::THREADS_VARIABLE`).
+fn one_thread<T>(f: impl FnOnce() -> T) -> T {
+    let variable = reachguard::reach::tube::THREADS_VARIABLE;
+    let before = std::env::var(variable).ok();
+    std::env::set_var(variable, "1");
+    let out = f();
+    match before {
+        Some(v) => std::env::set_var(variable, v),
+        None => std::env::remove_var(variable),
+    }
+    out
 }
 
 fn tube_flops(prepared: &PreparedScenario) -> f64 {
@@ -92,11 +117,10 @@ fn tube_flops(prepared: &PreparedScenario) -> f64 {
         .aircraft
         .iter()
         .map(|a| {
-            let n = a.problem.state_dim();
-            let phi = reachguard::dynamics::discretize::expm(&a.problem.a, prepared.grid.step()).unwrap();
-            let nnz = phi.iter().filter(|v| **v != 0.0).count();
-            let parts = a.problem.inputs.len();
-            flops_per_step(n, nnz, parts, parts) * (a.directions.len() * prepared.grid.total_steps()) as f64
+            let p = reachguard::reach::Propagator::new(&a.problem, prepared.grid.step()).unwrap();
+            let per_direction =
+                tube_flops_per_direction(&p, prepared.grid.total_steps(), prepared.grid.samples + 1);
+            per_direction * a.directions.len() as f64
         })
         .sum()
 }
@@ -129,6 +153,7 @@ fn peer_comparable(quick: bool) -> Value {
                 "aircraft": a.name,
                 "outer": time_ms(runs, || compute_outer_tube(&a.problem, &prepared.grid, &a.directions).unwrap()),
                 "full": time_ms(runs, || compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap()),
+                "outerOneThread": one_thread(|| time_ms(runs, || compute_outer_tube(&a.problem, &prepared.grid, &a.directions).unwrap())),
                 "stages": stages,
             }),
         );
@@ -146,8 +171,11 @@ fn fixed(quick: bool) -> Value {
     let stage = part_one(prepared.scenario.synthesis.method, prepared.scenario.synthesis.k, vec![row]);
     let reach = time_ms(runs, || compute_tubes(&prepared, &prepared.aircraft).unwrap());
     let flops = tube_flops(&prepared);
+    let reach_one_thread =
+        one_thread(|| time_ms(runs, || compute_tubes(&prepared, &prepared.aircraft).unwrap()));
     json!({
         "reach": reach,
+        "reachOneThread": reach_one_thread,
         "reachFlops": flops,
         "reachGflops": flops / (reach["median"].as_f64().unwrap() * 1e6),
         "certify": time_ms(runs, || certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[]).unwrap()),

@@ -193,8 +193,8 @@ pub fn world_centers(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> V
 pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
     AircraftReach {
         good_curves: tube.good_curves.clone(),
-        external: unpack_all(&tube.external, &tube.propagator.packing),
-        internal: unpack_all(&tube.internal, &tube.propagator.packing),
+        external: unpack_all(&tube.external, &tube.propagator.kernel.packing),
+        internal: unpack_all(&tube.internal, &tube.propagator.kernel.packing),
         ..aircraft_summary(a, tube, times)
     }
 }

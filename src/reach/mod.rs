@@ -7,7 +7,7 @@
 
 pub mod directions;
 pub mod grid;
-pub mod lanes;
+pub use reachguard_kernels::lanes;
 pub mod projection;
 pub mod propagator;
 pub mod support;

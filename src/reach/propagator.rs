@@ -5,12 +5,13 @@
 //! step satisfies `E(F B p, F B P B' F') ⊆ S ⊆ E(F B p, h W)` (constant controls inside;
 //! Cauchy–Schwarz outside, `W` the one-step Gramian of `B P B'`).
 
-use super::lanes::{Packing, SparseRows};
 use super::ReachProblem;
 use crate::dynamics::discretize::discretize;
-use crate::ellipsoid::minkowski::weight_floor;
+use crate::ellipsoid::minkowski::{weight_floor, WEIGHT_FLOOR};
 use crate::error::Result;
 use crate::linalg::{psd_sqrt, sqrt_quad_form, Mat, Vector};
+use reachguard_kernels::batch::StepMatrices;
+use reachguard_kernels::lanes::{Packing, SparseRows};
 
 /// Relative cut-off of singular values of `Phi'` when stepping a good curve backwards in time.
 /// Only stiff modes (`e^{lambda h}` below rounding) fall under it; the good curve then simply
@@ -31,28 +32,20 @@ pub struct Propagator {
     pub phi: Mat,
     /// `Phi'`.
     pub phi_t: Mat,
-    /// `Phi` with its structural zeros skipped, for the recursions' lane kernels.
-    pub phi_rows: SparseRows,
     /// Pseudo-inverse of `Phi'`: advances a good curve, `l_{k+1} = Phi^{-T} l_k`.
     pub phi_inv_t: Mat,
-    /// `Phi^{-T}` with its structural zeros skipped.
-    pub phi_inv_t_rows: SparseRows,
-    /// Packed symmetric storage of dimension `n`.
-    pub packing: Packing,
     /// Centre shift of one step, `sum_i F B_i p_i`.
     pub centre_shift: Vector,
     /// Outer input-set shapes of one step, `h W_i`, one per input channel.
     pub outer_parts: Vec<Mat>,
     /// Their external-sum weight floors (constant, so computed once).
     pub outer_floors: Vec<Option<f64>>,
-    /// `outer_parts`, packed.
-    pub outer_packed: Vec<Vec<f64>>,
     /// Symmetric square roots of the inner input-set shapes, `(F B_i P_i B_i' F')^{1/2}`.
     pub inner_factors: Vec<Mat>,
-    /// `inner_factors` with their zeros skipped.
-    pub inner_rows: Vec<SparseRows>,
     /// Symmetric square root of `X0`.
     pub initial_factor: Mat,
+    /// The step matrices again, in the lane kernels' form (sparse rows, packed shapes).
+    pub kernel: StepMatrices,
 }
 
 impl Propagator {
@@ -70,20 +63,26 @@ impl Propagator {
             inner_factors.push(psd_sqrt(&(&gamma * channel.set.shape() * gamma.transpose()))?);
         }
         let outer_parts: Vec<Mat> = step.gramians.iter().map(|w| w * h).collect();
-        let outer_floors = outer_parts.iter().map(weight_floor).collect();
+        let outer_floors: Vec<Option<f64>> = outer_parts.iter().map(weight_floor).collect();
         let phi_t = step.phi.transpose();
         let phi_inv_t = pseudo_inverse(&phi_t)?;
         let packing = Packing::new(n);
-        Ok(Propagator {
-            h,
+        let kernel = StepMatrices {
             phi_rows: SparseRows::new(&step.phi),
             phi_inv_t_rows: SparseRows::with_cutoff(
                 &phi_inv_t,
                 GOOD_CURVE_CUTOFF * crate::linalg::max_abs(&phi_inv_t),
             ),
             outer_packed: outer_parts.iter().map(|w| packing.pack(w)).collect(),
+            outer_floors: outer_floors.clone(),
+            weight_floor: WEIGHT_FLOOR,
             inner_rows: inner_factors.iter().map(SparseRows::new).collect(),
+            inner_factors: inner_factors.clone(),
             packing,
+        };
+        Ok(Propagator {
+            h,
+            kernel,
             phi: step.phi,
             phi_t,
             phi_inv_t,

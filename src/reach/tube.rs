@@ -7,9 +7,10 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
-use super::lanes::{dot, mul_add, mul_add_lanes, packed_quad_form, unpack, Lane, Packing, LANES, ZERO};
+use reachguard_kernels::batch::{propagate_batch, BatchOutput, Start, Steps};
+
+use super::lanes::{dot, packed_quad_form, unpack, Packing, LANES};
 use super::{Propagator, ReachProblem, TimeGrid};
-use crate::ellipsoid::minkowski::WEIGHT_FLOOR;
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::{check_finite, Mat, Vector};
@@ -119,57 +120,6 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
     out
 }
 
-/// State and scratch of one batch of [`LANES`] good curves (entry-major lanes, see
-/// [`super::lanes`]), allocated once per batch so that the steps allocate nothing.
-struct Batch {
-    /// `l_k`, `n` lanes.
-    l: Vec<Lane>,
-    l_next: Vec<Lane>,
-    /// `c_ij l_i l_j`, packed, for the quadratic forms along `l`.
-    ll: Vec<Lane>,
-    /// The external shape `X_k`, packed.
-    x: Vec<Lane>,
-    /// `Phi X_k Phi'`, packed.
-    y: Vec<Lane>,
-    /// `n x n` scratch.
-    tmp: Vec<Lane>,
-    /// The internal square-root factor `M_k`, full column-major.
-    m: Vec<Lane>,
-    reference: Vec<Lane>,
-    images: Vec<Vec<Lane>>,
-    w: Vec<Lane>,
-    sw: Vec<Lane>,
-    /// `M_k M_k'`, packed, at the samples.
-    gram: Vec<Lane>,
-    /// Weights of the input parts of the external sum (scratch).
-    part_weights: Vec<[Option<f64>; LANES]>,
-    /// Zero while every stored value is finite (`v * 0` is NaN for an infinite or NaN `v`).
-    probe: Lane,
-}
-
-impl Batch {
-    fn new(p: &Propagator, problem: &ReachProblem, directions: &[Vector]) -> Self {
-        let n = p.packing.n;
-        let l = (0..n).map(|i| std::array::from_fn(|t| directions[t.min(directions.len() - 1)][i])).collect();
-        Batch {
-            l,
-            l_next: vec![ZERO; n],
-            ll: vec![ZERO; p.packing.len()],
-            x: p.packing.pack_lanes(problem.initial.shape()),
-            y: vec![ZERO; p.packing.len()],
-            tmp: vec![ZERO; n * n],
-            m: p.initial_factor.iter().map(|v| [*v; LANES]).collect(),
-            reference: vec![ZERO; n],
-            images: vec![vec![ZERO; n]; p.inner_rows.len()],
-            w: vec![ZERO; n],
-            sw: vec![ZERO; n],
-            gram: vec![ZERO; p.packing.len()],
-            part_weights: Vec::with_capacity(p.outer_packed.len()),
-            probe: ZERO,
-        }
-    }
-}
-
 /// Below this many stored numbers per tube (directions x samples x np) one thread does it all:
 /// a thread costs tens of microseconds to start.
 const PARALLEL_MIN_VALUES: usize = 100_000;
@@ -187,7 +137,7 @@ fn propagate_all(
 ) -> bool {
     let (n, samples) = (tube.n, tube.grid.samples + 1);
     let p = &tube.propagator;
-    let np = p.packing.len();
+    let np = p.kernel.packing.len();
     let grid = &tube.grid;
     let outputs = tube
         .good_curves
@@ -202,8 +152,10 @@ fn propagate_all(
             (directions, out)
         })
         .collect();
+    let start = Start { shape: problem.initial.shape(), factor: &p.initial_factor };
+    let steps = Steps { total: grid.total_steps(), substeps: grid.substeps };
     let run = |(directions, mut out): (&[Vector], BatchOutput<'_>)| {
-        propagate_batch(p, grid, problem, directions, &mut out, with_internal)
+        propagate_batch(&p.kernel, start, steps, directions, &mut out, with_internal)
     };
     if threads <= 1 {
         return jobs.into_iter().map(run).fold(true, |a, b| a & b);
@@ -231,242 +183,21 @@ fn chunks_or_empty(v: &mut [f64], size: usize, count: usize) -> Vec<&mut [f64]> 
     v.chunks_mut(size).collect()
 }
 
+/// Environment variable capping the threads of one tube natively (a positive integer; anything
+/// else means 1). Unset: all the cores the process may use.
+pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
+
 /// How many threads to run `batches` on for a tube storing `values` numbers per kind.
 fn worker_threads(batches: usize, values: usize) -> usize {
     if cfg!(target_arch = "wasm32") || values < PARALLEL_MIN_VALUES {
         return 1;
     }
-    std::thread::available_parallelism().map_or(1, |n| n.get()).min(batches)
-}
-
-/// Runs the recursions (the internal one if `with_internal`) along the good curves starting at
-/// `directions` (at most [`LANES`]), writing every sample into `out`. Returns whether every
-/// stored value is finite.
-fn propagate_batch(
-    p: &Propagator,
-    grid: &TimeGrid,
-    problem: &ReachProblem,
-    directions: &[Vector],
-    out: &mut BatchOutput<'_>,
-    with_internal: bool,
-) -> bool {
-    let mut b = Batch::new(p, problem, directions);
-    out.store(&mut b, p, 0, with_internal);
-    for step in 1..=grid.total_steps() {
-        advance_directions(p, &mut b);
-        external_step(p, &mut b);
-        if with_internal {
-            internal_step(p, &mut b);
-        }
-        if step % grid.substeps == 0 {
-            out.store(&mut b, p, step / grid.substeps, with_internal);
-        }
-    }
-    b.probe.iter().all(|v| *v == 0.0)
-}
-
-/// `l <- Phi^{-T} l / |Phi^{-T} l|` per lane; a lane keeps its `l` if that is zero or not finite
-/// (a purely stiff `l`).
-fn advance_directions(p: &Propagator, b: &mut Batch) {
-    p.phi_inv_t_rows.mul_vec(&mut b.l_next, &b.l);
-    let mut norm_sq = ZERO;
-    for v in &b.l_next {
-        mul_add_lanes(&mut norm_sq, v, v);
-    }
-    let mut keep = [false; LANES];
-    let mut inverse = ZERO;
-    for t in 0..LANES {
-        let norm = norm_sq[t].sqrt();
-        keep[t] = !(norm > 0.0 && norm.is_finite());
-        inverse[t] = 1.0 / norm;
-    }
-    for (l, v) in b.l.iter_mut().zip(&b.l_next) {
-        for t in 0..LANES {
-            l[t] = if keep[t] { l[t] } else { v[t] * inverse[t] };
-        }
-    }
-}
-
-/// `X <- ext_sum(Phi X Phi', h W_i)` tight along `l`: `X = (sum a) (Y / a_Y + sum_i h W_i / a_i)`
-/// with `a = sqrt(l' M l)` floored as in [`crate::ellipsoid::minkowski::weight_floor`] (`None` for an exactly zero part).
-fn external_step(p: &Propagator, b: &mut Batch) {
-    let packing = &p.packing;
-    packing.outer_products(&mut b.ll, &b.l);
-    p.phi_rows.sandwich(&mut b.y, &b.x, packing, &mut b.tmp);
-    let q_y = packing.quad_form(&b.y, &b.ll);
-    let size = packing.size(&b.y);
-    let a_y: [Option<f64>; LANES] =
-        std::array::from_fn(|t| (size[t] != 0.0).then(|| q_y[t].sqrt().max(WEIGHT_FLOOR * size[t].sqrt())));
-    b.part_weights.clear();
-    for (w, floor) in p.outer_packed.iter().zip(&p.outer_floors) {
-        let q = packing.quad_form_shared(w, &b.ll);
-        b.part_weights.push(std::array::from_fn(|t| floor.map(|f| q[t].sqrt().max(f))));
-    }
-    let total: Lane =
-        std::array::from_fn(|t| a_y[t].into_iter().chain(b.part_weights.iter().filter_map(|a| a[t])).sum());
-    let coefficient =
-        |a: &[Option<f64>; LANES]| -> Lane { std::array::from_fn(|t| a[t].map_or(0.0, |a| total[t] / a)) };
-    let c_y = coefficient(&a_y);
-    match (p.outer_packed.as_slice(), b.part_weights.as_slice()) {
-        // One input channel (no disturbance): one pass over X.
-        ([w], [a_w]) => {
-            let c_w = coefficient(a_w);
-            for ((x, y), &w) in b.x.iter_mut().zip(&b.y).zip(w) {
-                for t in 0..LANES {
-                    x[t] = c_y[t] * y[t] + c_w[t] * w;
-                }
-            }
-        }
-        (parts, weights) => {
-            for (x, y) in b.x.iter_mut().zip(&b.y) {
-                for t in 0..LANES {
-                    x[t] = c_y[t] * y[t];
-                }
-            }
-            for (w, a) in parts.iter().zip(weights) {
-                let c = coefficient(a);
-                for (x, &w) in b.x.iter_mut().zip(w) {
-                    for t in 0..LANES {
-                        x[t] += c[t] * w;
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// `M <- Phi M + sum_i S_i H_i`, with reflections `H_i` turning every part's image of `l` onto
-/// the direction of `(Phi M)' l` (see [`crate::ellipsoid::minkowski::add_aligned_factor`]).
-fn internal_step(p: &Propagator, b: &mut Batch) {
-    let n = p.packing.n;
-    p.phi_rows.mul_full(&mut b.tmp, &b.m);
-    std::mem::swap(&mut b.m, &mut b.tmp);
-    for (j, r) in b.reference.iter_mut().enumerate() {
-        let mut acc = ZERO;
-        for (m, l) in b.m[j * n..(j + 1) * n].iter().zip(&b.l) {
-            mul_add_lanes(&mut acc, m, l);
-        }
-        *r = acc;
-    }
-    for (s, image) in p.inner_rows.iter().zip(&mut b.images) {
-        // S_i is symmetric, so its image of l is S_i l.
-        s.mul_vec(image, &b.l);
-    }
-    let reference_norm = fall_back_to_an_image(&mut b.reference, &b.images);
-    for ((s, s_full), image) in p.inner_rows.iter().zip(&p.inner_factors).zip(&b.images) {
-        // M += S H = S - 2 (S w) w' / w'w, in one pass over M.
-        let coef = reflection(&mut b.w, image, &b.reference, &reference_norm);
-        s.mul_vec(&mut b.sw, &b.w);
-        for ((m_col, s_col), w) in b.m.chunks_exact_mut(n).zip(s_full.as_slice().chunks_exact(n)).zip(&b.w) {
-            let c: Lane = std::array::from_fn(|t| coef[t] * w[t]);
-            for ((m, &s), sw) in m_col.iter_mut().zip(s_col).zip(&b.sw) {
-                for t in 0..LANES {
-                    m[t] = (m[t] + s) + c[t] * sw[t];
-                }
-            }
-        }
-    }
-}
-
-/// Lane-wise `|r|`, after replacing a zero `r = M' l` (a point initial set) by the first
-/// non-zero image `S_i l`.
-fn fall_back_to_an_image(reference: &mut [Lane], images: &[Vec<Lane>]) -> Lane {
-    let mut norm = lane_norm(reference);
-    for t in 0..LANES {
-        if norm[t] > 0.0 {
-            continue;
-        }
-        if let Some(image) = images.iter().find(|v| v.iter().any(|x| x[t] != 0.0)) {
-            for (r, v) in reference.iter_mut().zip(image) {
-                r[t] = v[t];
-            }
-            norm[t] = lane_norm(reference)[t];
-        }
-    }
-    norm
-}
-
-fn lane_norm(v: &[Lane]) -> Lane {
-    let mut sq = ZERO;
-    for x in v {
-        mul_add_lanes(&mut sq, x, x);
-    }
-    sq.map(f64::sqrt)
-}
-
-/// The Householder vector `w = from/|from| - to/|to|` of the reflection taking `from` onto the
-/// direction of `to`, and its coefficient `-2 / w'w`; lanes with nothing to reflect (a zero or
-/// non-finite vector, or already aligned) get `w = 0` and coefficient 0, which leaves `M` as is.
-fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lane {
-    let from_norm = lane_norm(from);
-    for ((w, f), o) in w.iter_mut().zip(from).zip(to) {
-        for t in 0..LANES {
-            w[t] = f[t] / from_norm[t] + (-1.0 / to_norm[t]) * o[t];
-        }
-    }
-    let ww = lane_norm(w).map(|v| v * v);
-    let mut coef = ZERO;
-    for t in 0..LANES {
-        let (nf, nt) = (from_norm[t], to_norm[t]);
-        let usable =
-            nf > 0.0 && nt > 0.0 && nf.is_finite() && nt.is_finite() && ww[t] > f64::EPSILON * f64::EPSILON;
-        if usable {
-            coef[t] = -2.0 / ww[t];
-        } else {
-            w.iter_mut().for_each(|w| w[t] = 0.0);
-        }
-    }
-    coef
-}
-
-/// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
-/// in [`ReachTube`] (`internal` empty for an outer-only tube).
-struct BatchOutput<'a> {
-    good_curves: &'a mut [f64],
-    external: &'a mut [f64],
-    internal: &'a mut [f64],
-    samples: usize,
-    n: usize,
-    count: usize,
-}
-
-impl BatchOutput<'_> {
-    /// Stores sample `k` of every real lane (`M M'` computed here: only samples need it).
-    fn store(&mut self, b: &mut Batch, p: &Propagator, k: usize, with_internal: bool) {
-        let n = self.n;
-        probe(&mut b.probe, &b.x);
-        probe(&mut b.probe, &b.l);
-        if with_internal {
-            p.packing.gram(&mut b.gram, &b.m);
-            probe(&mut b.probe, &b.gram);
-        }
-        let at = |t: usize| t * self.samples + k;
-        for t in 0..self.count {
-            for (o, l) in self.good_curves[at(t) * n..(at(t) + 1) * n].iter_mut().zip(&b.l) {
-                *o = l[t];
-            }
-        }
-        let np = p.packing.len();
-        store_lanes(self.external, np, |t| at(t) * np, self.count, &b.x);
-        if with_internal {
-            store_lanes(self.internal, np, |t| at(t) * np, self.count, &b.gram);
-        }
-    }
-}
-
-/// Copies lane `t < count` of the packed lane matrix `x` to `storage[start(t)..][..np]`.
-fn store_lanes(storage: &mut [f64], np: usize, start: impl Fn(usize) -> usize, count: usize, x: &[Lane]) {
-    for t in 0..count {
-        for (o, v) in storage[start(t)..start(t) + np].iter_mut().zip(x) {
-            *o = v[t];
-        }
-    }
-}
-
-fn probe(acc: &mut Lane, values: &[Lane]) {
-    for v in values {
-        mul_add(acc, 0.0, v);
-    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = match std::env::var(THREADS_VARIABLE) {
+        Ok(text) => text.trim().parse::<usize>().ok().filter(|&t| t > 0).unwrap_or(1),
+        Err(_) => cores,
+    };
+    cores.min(cap).min(batches)
 }
 
 /// The external ellipsoids of one tube at one sample, projected on position (`p x p` blocks,
@@ -508,7 +239,7 @@ impl ReachTube {
     }
 
     fn shape_range(&self, d: usize, k: usize) -> std::ops::Range<usize> {
-        let np = self.propagator.packing.len();
+        let np = self.propagator.kernel.packing.len();
         let o = (d * self.sample_count() + k) * np;
         o..o + np
     }
@@ -525,27 +256,31 @@ impl ReachTube {
 
     /// The external shape for direction `d` at sample `k`, unpacked.
     pub fn external_shape(&self, d: usize, k: usize) -> Mat {
-        unpack(self.external_packed(d, k), &self.propagator.packing)
+        unpack(self.external_packed(d, k), &self.propagator.kernel.packing)
     }
 
     /// The internal shape for direction `d` at sample `k`, unpacked.
     pub fn internal_shape(&self, d: usize, k: usize) -> Mat {
-        unpack(self.internal_packed(d, k), &self.propagator.packing)
+        unpack(self.internal_packed(d, k), &self.propagator.kernel.packing)
     }
 
     /// `sqrt(l' X l)` for the external shape of direction `d` at sample `k` (no copy).
     pub fn external_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        packed_quad_form(self.external_packed(d, k), &self.propagator.packing, l.as_slice()).max(0.0).sqrt()
+        packed_quad_form(self.external_packed(d, k), &self.propagator.kernel.packing, l.as_slice())
+            .max(0.0)
+            .sqrt()
     }
 
     /// `sqrt(l' X l)` for the internal shape of direction `d` at sample `k` (no copy).
     pub fn internal_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        packed_quad_form(self.internal_packed(d, k), &self.propagator.packing, l.as_slice()).max(0.0).sqrt()
+        packed_quad_form(self.internal_packed(d, k), &self.propagator.kernel.packing, l.as_slice())
+            .max(0.0)
+            .sqrt()
     }
 
     /// Entry `(i, i)` of the external shape of direction `d` at sample `k`.
     pub fn external_variance(&self, d: usize, k: usize, i: usize) -> f64 {
-        self.external_packed(d, k)[self.propagator.packing.diagonal[i]]
+        self.external_packed(d, k)[self.propagator.kernel.packing.diagonal[i]]
     }
 
     /// The good-curve direction `l_k` of direction `d` (unit).
@@ -578,7 +313,7 @@ impl ReachTube {
 
     /// [`ReachTube::external_support`] and the direction index of the external attaining it.
     pub fn least_external_support(&self, l: &Vector, k: usize) -> (f64, usize) {
-        let ll = self.propagator.packing.products(l.as_slice());
+        let ll = self.propagator.kernel.packing.products(l.as_slice());
         let (least, d) = (0..self.direction_count)
             .map(|d| (dot(self.external_packed(d, k), &ll), d))
             .fold((f64::INFINITY, 0), |best, c| if c.0 < best.0 { c } else { best });
@@ -598,7 +333,7 @@ impl ReachTube {
     pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
         let block = Packing::new(axes.len());
         let mut blocks = Vec::with_capacity(self.direction_count * block.len());
-        let packing = &self.propagator.packing;
+        let packing = &self.propagator.kernel.packing;
         for d in 0..self.direction_count {
             let shape = self.external_packed(d, k);
             blocks.extend(

@@ -11,7 +11,7 @@
 //! the step matrix `Phi` skip its structural zeros (a quadrotor's `e^{A h}` has 23 non-zeros of
 //! 100), so `Phi X Phi'` costs about `nnz n + nnz n / 2` multiply-adds instead of `2 n^3`.
 
-use crate::linalg::Mat;
+use crate::Mat;
 
 /// Good curves advanced together: four `f64` fill two 128-bit vector registers.
 pub const LANES: usize = 8;
@@ -71,6 +71,13 @@ impl SparseRows {
     /// Number of stored non-zeros.
     pub fn nnz(&self) -> usize {
         self.rows.iter().map(Vec::len).sum()
+    }
+
+    /// Multiply-adds per lane of [`SparseRows::sandwich`]: `nnz n` for `A X`, then row `j`'s
+    /// non-zeros times the `n - j` entries of the lower triangle's column `j`.
+    pub fn sandwich_madds(&self) -> usize {
+        let n = self.rows.len();
+        self.nnz() * n + self.rows.iter().enumerate().map(|(j, row)| row.len() * (n - j)).sum::<usize>()
     }
 
     /// `out = A v` for lane vectors (`out` and `v` of length `ncols` / `nrows`).
@@ -219,7 +226,7 @@ impl Packing {
 
     /// Lane-wise size of a packed lane matrix for the external-sum weight floor: its trace, or
     /// `max_ij |X_ij|` where the trace is not positive (0 only for `X = 0`). For a PSD `X` this
-    /// is [`crate::ellipsoid::minkowski::weight_floor`]'s `max(trace, max |X_ij|)`: the trace is
+    /// is reachguard's `ellipsoid::minkowski::weight_floor`'s `max(trace, max |X_ij|)`: the trace is
     /// the larger.
     pub fn size(&self, x: &[Lane]) -> Lane {
         let mut trace = ZERO;
@@ -318,7 +325,7 @@ mod tests {
         let lane = packing.quad_form(&xl, &ll);
         let shared = packing.quad_form_shared(&packing.pack(&x), &ll);
         for t in 0..LANES {
-            let v = crate::linalg::Vector::from_iterator(3, l.iter().map(|li| li[t]));
+            let v = crate::Vector::from_iterator(3, l.iter().map(|li| li[t]));
             let expected = v.dot(&(&x * &v));
             assert!((lane[t] - expected).abs() < 1e-12 && (shared[t] - expected).abs() < 1e-12);
         }
