@@ -376,15 +376,20 @@ mod tests {
         let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
         let prepared = prepare(&s).unwrap();
         let a = &prepared.aircraft[0];
-        let one = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
-        let mut three = one.clone();
-        three.external.fill(0.0);
-        three.internal.fill(0.0);
-        three.good_curves.fill(0.0);
-        let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, one.n).unwrap()).collect();
-        assert!(propagate_all(&mut three, &a.problem, &unit, true, 3));
+        let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
+        let on = |threads: usize| {
+            let mut t = tube.clone();
+            t.external.fill(0.0);
+            t.internal.fill(0.0);
+            t.good_curves.fill(0.0);
+            assert!(propagate_all(&mut t, &a.problem, &unit, true, threads));
+            t
+        };
+        let (one, three) = (on(1), on(3));
         assert!(one.external == three.external && one.internal == three.internal);
         assert!(one.good_curves == three.good_curves);
+        assert!(one.external == tube.external && one.internal == tube.internal);
     }
 
     #[test]
