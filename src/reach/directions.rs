@@ -14,8 +14,33 @@ const REPULSION_BUDGET: f64 = 2e7;
 /// Most repulsion rounds.
 const MAX_ROUNDS: usize = 60;
 
-/// `count` unit directions in `R^n`, deterministic, well spread up to sign.
+/// How many `(n, count)` draws [`default_directions`] keeps (at most 512 x 64 numbers each).
+const CACHED_DRAWS: usize = 8;
+
+/// One kept draw: `(n, count)` and its directions.
+type Draw = ((usize, usize), Vec<Vector>);
+
+/// The draws made so far, newest last.
+static DRAWS: std::sync::Mutex<Vec<Draw>> = std::sync::Mutex::new(Vec::new());
+
+/// `count` unit directions in `R^n`, deterministic, well spread up to sign. The repulsion costs
+/// `count^2 n` per round (about 10 ms for 30 directions in 10-D in wasm), and a page or a host
+/// asks for the same draw at every edit, so the last [`CACHED_DRAWS`] draws are kept.
 pub fn default_directions(n: usize, count: usize) -> Vec<Vector> {
+    // A poisoned lock only means another call panicked; the cached draws are still whole.
+    let mut draws = DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, dirs)) = draws.iter().find(|(key, _)| *key == (n, count)) {
+        return dirs.clone();
+    }
+    let dirs = draw_directions(n, count);
+    if draws.len() == CACHED_DRAWS {
+        draws.remove(0);
+    }
+    draws.push(((n, count), dirs.clone()));
+    dirs
+}
+
+fn draw_directions(n: usize, count: usize) -> Vec<Vector> {
     let mut rng = SplitMix64(SEED ^ ((n as u64) << 32) ^ count as u64);
     let mut dirs: Vec<Vector> = (0..count).map(|_| unit(Vector::from_fn(n, |_, _| rng.normal()))).collect();
     if n == 0 {
@@ -31,14 +56,19 @@ pub fn default_directions(n: usize, count: usize) -> Vec<Vector> {
 
 fn repel(dirs: &mut [Vector]) {
     let step = 0.5 / dirs.len().max(1) as f64;
+    // One scratch vector for all pairs (this runs count^2 times per round); every entry is
+    // computed as `a_k - s b_k` and `f_k + d_k / (r^2 r)`, as the allocating form would.
+    let mut d = Vector::zeros(dirs.first().map_or(0, |v| v.len()));
     let forces: Vec<Vector> = (0..dirs.len())
         .map(|i| {
             let mut f = Vector::zeros(dirs[i].len());
             for j in (0..dirs.len()).filter(|&j| j != i) {
                 for sign in [1.0, -1.0] {
-                    let d = &dirs[i] - &dirs[j] * sign;
+                    d.copy_from(&dirs[i]);
+                    d.axpy(-sign, &dirs[j], 1.0);
                     let r2 = d.norm_squared().max(1e-12);
-                    f += d / (r2 * r2.sqrt());
+                    let denominator = r2 * r2.sqrt();
+                    f.zip_apply(&d, |f, d| *f += d / denominator);
                 }
             }
             f
@@ -131,6 +161,7 @@ mod tests {
         let a = default_directions(10, 30);
         let b = default_directions(10, 30);
         assert_eq!(a, b);
+        assert_eq!(a, draw_directions(10, 30), "the cached draw is the draw");
         assert!(a.iter().all(|d| (d.norm() - 1.0).abs() < 1e-12));
         // No two directions (up to sign) closer than 30 degrees.
         for i in 0..a.len() {
