@@ -50,15 +50,14 @@ impl TubeArrays<'_> {
         }
     }
 
-    /// Entry `(i, j)` of the shape starting at `values[offset]`.
-    fn entry(&self, values: &[f64], offset: usize, i: usize, j: usize) -> f64 {
-        if !self.packed {
-            return values[offset + j * self.state_dim + i];
+    /// Where entry `(i, j)` of a shape stands among its numbers, at `j n + i`.
+    fn entry_positions(&self) -> Vec<usize> {
+        let n = self.state_dim;
+        if self.packed {
+            crate::reach::lanes::Packing::new(n).full_to_packed
+        } else {
+            (0..n * n).collect()
         }
-        let (i, j) = if i >= j { (i, j) } else { (j, i) };
-        // Column j of the lower triangle follows columns 0..j, of n, n - 1, ... entries.
-        let column = j * self.state_dim - j * j.saturating_sub(1) / 2;
-        values[offset + column + i - j]
     }
 }
 
@@ -206,6 +205,7 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions) -> Result<AircraftDraw
         outer: vec![],
         inner: vec![],
     };
+    let positions = t.entry_positions();
     for &k in &chosen {
         let centre = Vector::from_column_slice(&t.centers[k * n..(k + 1) * n]);
         let projected_centre = Vector::from_iterator(d, options.axes.iter().map(|&a| centre[a]));
@@ -213,7 +213,7 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions) -> Result<AircraftDraw
         let project = |values: &[f64], dir: usize| -> Result<Ellipsoid> {
             let offset = (dir * samples + k) * t.shape_len();
             let axes = &options.axes;
-            let shape = Mat::from_fn(d, d, |r, c| t.entry(values, offset, axes[r], axes[c]));
+            let shape = Mat::from_fn(d, d, |r, c| values[offset + positions[axes[c] * n + axes[r]]]);
             Ok(Ellipsoid::from_parts_unchecked(projected_centre.clone(), shape))
         };
         let externals =

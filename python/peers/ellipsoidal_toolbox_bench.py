@@ -169,40 +169,30 @@ def where(prob, d: int, k: int) -> dict:
 def ext_summary(prob, rho, ex) -> dict:
     """Excess of external supports rho (D, K) over the exact ones (skipping sample 0, where
     every tool has the initial set itself)."""
-    import numpy as np
-
-    e = (rho - ex.rho[: rho.shape[0]])[:, 1:]
-    half = ex.half[: rho.shape[0]][:, 1:]
-    r = e / half
-    out = {
-        "excess_abs_max": float(e.max()),
-        "excess_abs_median": float(np.median(e)),
-        "excess_rel_max": float(r.max()),
-        "excess_rel_median": float(np.median(r)),
-        "excess_rel_min": float(r.min()),
-        "excess_rel_final_median": float(np.median(r[:, -1])),
-        "below_exact": {f"{t:g}": int(np.sum(r < -t)) for t in REL_TOLS},
-        "checked": int(r.size),
-    }
-    d, k = np.unravel_index(int(np.argmin(r)), r.shape)
-    out["min_at"] = where(prob, d, k + 1)
-    return out
+    return _gap_summary(prob, rho - ex.rho[: rho.shape[0]], ex, "excess", "below_exact")
 
 
 def int_summary(prob, rho, ex) -> dict:
+    """Deficit of internal supports rho (D, K) under the exact ones (skipping sample 0)."""
+    return _gap_summary(prob, ex.rho[: rho.shape[0]] - rho, ex, "deficit", "above_exact")
+
+
+def _gap_summary(prob, gap, ex, name: str, wrong_side: str) -> dict:
+    """Statistics of `gap` (D, K), positive on the sound side, absolute and relative to the exact
+    half-width, from sample 1 on; `wrong_side` counts the relative gaps below each -tolerance."""
     import numpy as np
 
-    e = (ex.rho[: rho.shape[0]] - rho)[:, 1:]
-    half = ex.half[: rho.shape[0]][:, 1:]
+    e = gap[:, 1:]
+    half = ex.half[: gap.shape[0]][:, 1:]
     r = e / half
     out = {
-        "deficit_abs_max": float(e.max()),
-        "deficit_abs_median": float(np.median(e)),
-        "deficit_rel_max": float(r.max()),
-        "deficit_rel_median": float(np.median(r)),
-        "deficit_rel_min": float(r.min()),
-        "deficit_rel_final_median": float(np.median(r[:, -1])),
-        "above_exact": {f"{t:g}": int(np.sum(r < -t)) for t in REL_TOLS},
+        f"{name}_abs_max": float(e.max()),
+        f"{name}_abs_median": float(np.median(e)),
+        f"{name}_rel_max": float(r.max()),
+        f"{name}_rel_median": float(np.median(r)),
+        f"{name}_rel_min": float(r.min()),
+        f"{name}_rel_final_median": float(np.median(r[:, -1])),
+        wrong_side: {f"{t:g}": int(np.sum(r < -t)) for t in REL_TOLS},
         "checked": int(r.size),
     }
     d, k = np.unravel_index(int(np.argmin(r)), r.shape)

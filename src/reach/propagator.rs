@@ -38,13 +38,10 @@ pub struct Propagator {
     pub centre_shift: Vector,
     /// Outer input-set shapes of one step, `h W_i`, one per input channel.
     pub outer_parts: Vec<Mat>,
-    /// Their external-sum weight floors (constant, so computed once).
-    pub outer_floors: Vec<Option<f64>>,
-    /// Symmetric square roots of the inner input-set shapes, `(F B_i P_i B_i' F')^{1/2}`.
-    pub inner_factors: Vec<Mat>,
     /// Symmetric square root of `X0`.
     pub initial_factor: Mat,
-    /// The step matrices again, in the lane kernels' form (sparse rows, packed shapes).
+    /// The step matrices in the lane kernels' form (sparse rows, packed shapes), with the weight
+    /// floors of `outer_parts` and the inner input-set factors `(F B_i P_i B_i' F')^{1/2}`.
     pub kernel: StepMatrices,
 }
 
@@ -74,10 +71,10 @@ impl Propagator {
                 GOOD_CURVE_CUTOFF * crate::linalg::max_abs(&phi_inv_t),
             ),
             outer_packed: outer_parts.iter().map(|w| packing.pack(w)).collect(),
-            outer_floors: outer_floors.clone(),
+            outer_floors,
             weight_floor: WEIGHT_FLOOR,
             inner_rows: inner_factors.iter().map(SparseRows::new).collect(),
-            inner_factors: inner_factors.clone(),
+            inner_factors,
             packing,
         };
         Ok(Propagator {
@@ -88,8 +85,6 @@ impl Propagator {
             phi_inv_t,
             centre_shift,
             outer_parts,
-            outer_floors,
-            inner_factors,
             initial_factor: psd_sqrt(problem.initial.shape())?,
         })
     }

@@ -213,20 +213,29 @@ pub struct PositionExternals {
 impl PositionExternals {
     /// Upper bound of the world support along position direction `l` (the least external one).
     pub fn support(&self, l: &Vector) -> f64 {
-        l.dot(&self.centre) + least_half_width(&self.blocks, &self.packing, l.as_slice())
+        let shapes = self.blocks.chunks_exact(self.packing.len());
+        l.dot(&self.centre) + least_half_width(shapes, &self.packing, l.as_slice()).0
     }
 }
 
-/// `min_d sqrt(l' X_d l)` over packed shapes laid one after the other (`+inf` for none).
-fn least_half_width(shapes: &[f64], packing: &Packing, l: &[f64]) -> f64 {
+/// `min_d sqrt(l' X_d l)` over packed shapes, and the index `d` attaining it (`+inf` and 0 for
+/// none).
+fn least_half_width<'a>(
+    shapes: impl Iterator<Item = &'a [f64]>,
+    packing: &Packing,
+    l: &[f64],
+) -> (f64, usize) {
     let ll = packing.products(l);
-    let least = shapes.chunks_exact(packing.len()).map(|x| dot(x, &ll)).fold(f64::INFINITY, f64::min);
+    let (least, d) = shapes.map(|x| dot(x, &ll)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
+        if q < best.0 {
+            (q, d)
+        } else {
+            best
+        }
+    });
     // sqrt is increasing, so the least square root is the root of the least form.
-    if least == f64::INFINITY {
-        least
-    } else {
-        least.max(0.0).sqrt()
-    }
+    let root = if least == f64::INFINITY { least } else { least.max(0.0).sqrt() };
+    (root, d)
 }
 
 /// Accessors take a direction index `d < direction_count`, a sample index
@@ -313,12 +322,8 @@ impl ReachTube {
 
     /// [`ReachTube::external_support`] and the direction index of the external attaining it.
     pub fn least_external_support(&self, l: &Vector, k: usize) -> (f64, usize) {
-        let ll = self.propagator.kernel.packing.products(l.as_slice());
-        let (least, d) = (0..self.direction_count)
-            .map(|d| (dot(self.external_packed(d, k), &ll), d))
-            .fold((f64::INFINITY, 0), |best, c| if c.0 < best.0 { c } else { best });
-        // sqrt is increasing, so the least root is the root of the least form.
-        let external = if least == f64::INFINITY { least } else { least.max(0.0).sqrt() };
+        let shapes = (0..self.direction_count).map(|d| self.external_packed(d, k));
+        let (external, d) = least_half_width(shapes, &self.propagator.kernel.packing, l.as_slice());
         (l.dot(&self.centers[k]) + external, d)
     }
 
