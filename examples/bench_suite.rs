@@ -73,20 +73,22 @@ fn scenario_file(name: &str) -> PreparedScenario {
 }
 
 /// Flops of the tube recursions (both), per direction: counted from the lane kernels in
-/// `src/reach/` with the step matrices' actual non-zeros (`p`): per step `Phi^{-T} l` and its
-/// norm, `Phi X Phi'`, the products `l_i l_j`, the weights' quadratic forms and the external
-/// sum; `Phi M`, `M' l`, per inner part `S l`, the reflection and `M += S H`; per sample `M M'`
-/// (one triangle). Square roots and divisions count one each.
+/// `kernels/src/` with the step matrices' actual non-zeros (`p`): per step `Phi^{-T} l` and its
+/// norm; on the external shapes' pattern (`na` entries) `Phi X Phi'` as compiled, the products
+/// `l_i l_j`, the weights' quadratic forms and the external sum; `Phi M`, `M' l`, per inner part
+/// `S l`, the reflection and `M += S H`; per sample `M M'` (one triangle). Square roots and
+/// divisions count one each. Entries that are structural zeros are not counted (nor computed).
 fn tube_flops_per_direction(p: &reachguard::reach::Propagator, steps: usize, samples: usize) -> f64 {
     let n = p.kernel.packing.n as f64;
     let np = p.kernel.packing.len() as f64;
-    let parts = p.kernel.outer_packed.len() as f64;
+    let na = p.kernel.pattern.len() as f64;
+    let parts = p.kernel.outer_active.len() as f64;
     let advance = 2.0 * p.kernel.phi_inv_t_rows.nnz() as f64 + 2.0 * n + 1.0 + n;
-    let external = 2.0 * p.kernel.phi_rows.sandwich_madds() as f64
-        + 2.0 * np
-        + 2.0 * np * (1.0 + parts)
+    let external = 2.0 * p.kernel.sandwich.madds() as f64
+        + 2.0 * na
+        + 2.0 * na * (1.0 + parts)
         + n
-        + np * (1.0 + 2.0 * parts)
+        + na * (1.0 + 2.0 * parts)
         + 4.0 * (1.0 + parts);
     let inner: f64 = p
         .kernel

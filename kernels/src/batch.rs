@@ -5,7 +5,10 @@
 //! root factor `M_{k+1} = Phi M_k + sum_i S_i H_i` with reflections `H_i` aligning every part's
 //! image of `l_{k+1}` (so it stays PSD); good curves `l_{k+1} = Phi^{-T} l_k`, renormalised.
 
-use crate::lanes::{mul_add, mul_add_lanes, Lane, Packing, SparseRows, LANES, ZERO};
+use crate::lanes::{
+    lane_quad_form, lane_quad_form_shared, mul_add, mul_add_lanes, Lane, Packing, SparseRows, LANES, ZERO,
+};
+use crate::pattern::{Sandwich, SymmetricPattern};
 use crate::{Mat, Vector};
 
 /// The step matrices of a tube in the form the lane kernels use (built once per tube).
@@ -17,8 +20,12 @@ pub struct StepMatrices {
     pub phi_inv_t_rows: SparseRows,
     /// Packed symmetric storage of dimension `n`.
     pub packing: Packing,
-    /// The outer input-set shapes of one step, `h W_i`, packed.
-    pub outer_packed: Vec<Vec<f64>>,
+    /// The entries of the external shapes that can be non-zero (the only ones computed).
+    pub pattern: SymmetricPattern,
+    /// `Phi X Phi'` on the pattern.
+    pub sandwich: Sandwich,
+    /// The outer input-set shapes of one step, `h W_i`, on the pattern.
+    pub outer_active: Vec<Vec<f64>>,
     /// Their external-sum weight floors (`None` for an exactly zero part).
     pub outer_floors: Vec<Option<f64>>,
     /// Relative weight floor of the propagated part `Phi X Phi'` (reachguard's `WEIGHT_FLOOR`).
@@ -27,6 +34,8 @@ pub struct StepMatrices {
     pub inner_rows: Vec<SparseRows>,
     /// The same `S_i`, full.
     pub inner_factors: Vec<Mat>,
+    /// The rows of each `S_i` that hold a non-zero (the only rows of `M` that `S_i H_i` changes).
+    pub inner_nonzero_rows: Vec<Vec<usize>>,
 }
 
 /// Where the initial set starts the recursions.
@@ -53,12 +62,14 @@ struct Batch {
     /// `l_k`, `n` lanes.
     l: Vec<Lane>,
     l_next: Vec<Lane>,
-    /// `c_ij l_i l_j`, packed, for the quadratic forms along `l`.
+    /// `c_ij l_i l_j` on the pattern, for the quadratic forms along `l`.
     ll: Vec<Lane>,
-    /// The external shape `X_k`, packed.
+    /// The external shape `X_k` on the pattern.
     x: Vec<Lane>,
-    /// `Phi X_k Phi'`, packed.
+    /// `Phi X_k Phi'` on the pattern.
     y: Vec<Lane>,
+    /// The sandwich's scratch.
+    t: Vec<Lane>,
     /// `n x n` scratch.
     tmp: Vec<Lane>,
     /// The internal square-root factor `M_k`, full column-major.
@@ -82,9 +93,10 @@ impl Batch {
         Batch {
             l,
             l_next: vec![ZERO; n],
-            ll: vec![ZERO; p.packing.len()],
-            x: p.packing.pack_lanes(start.shape),
-            y: vec![ZERO; p.packing.len()],
+            ll: vec![ZERO; p.pattern.len()],
+            x: p.pattern.gather_lanes(start.shape),
+            y: vec![ZERO; p.pattern.len()],
+            t: vec![ZERO; p.sandwich.scratch_len()],
             tmp: vec![ZERO; n * n],
             m: start.factor.iter().map(|v| [*v; LANES]).collect(),
             reference: vec![ZERO; n],
@@ -92,7 +104,7 @@ impl Batch {
             w: vec![ZERO; n],
             sw: vec![ZERO; n],
             gram: vec![ZERO; p.packing.len()],
-            part_weights: Vec::with_capacity(p.outer_packed.len()),
+            part_weights: Vec::with_capacity(p.outer_active.len()),
             probe: ZERO,
         }
     }
@@ -150,16 +162,15 @@ fn advance_directions(p: &StepMatrices, b: &mut Batch) {
 /// `X <- ext_sum(Phi X Phi', h W_i)` tight along `l`: `X = (sum a) (Y / a_Y + sum_i h W_i / a_i)`
 /// with `a = sqrt(l' M l)` floored as in reachguard's `weight_floor` (`None` for an exactly zero part).
 fn external_step(p: &StepMatrices, b: &mut Batch) {
-    let packing = &p.packing;
-    packing.outer_products(&mut b.ll, &b.l);
-    p.phi_rows.sandwich(&mut b.y, &b.x, packing, &mut b.tmp);
-    let q_y = packing.quad_form(&b.y, &b.ll);
-    let size = packing.size(&b.y);
+    p.pattern.outer_products(&mut b.ll, &b.l);
+    p.sandwich.apply(&mut b.y, &b.x, &mut b.t);
+    let q_y = lane_quad_form(&b.y, &b.ll);
+    let size = p.pattern.size(&b.y);
     let a_y: [Option<f64>; LANES] =
         std::array::from_fn(|t| (size[t] != 0.0).then(|| q_y[t].sqrt().max(p.weight_floor * size[t].sqrt())));
     b.part_weights.clear();
-    for (w, floor) in p.outer_packed.iter().zip(&p.outer_floors) {
-        let q = packing.quad_form_shared(w, &b.ll);
+    for (w, floor) in p.outer_active.iter().zip(&p.outer_floors) {
+        let q = lane_quad_form_shared(w, &b.ll);
         b.part_weights.push(std::array::from_fn(|t| floor.map(|f| q[t].sqrt().max(f))));
     }
     let total: Lane =
@@ -167,7 +178,7 @@ fn external_step(p: &StepMatrices, b: &mut Batch) {
     let coefficient =
         |a: &[Option<f64>; LANES]| -> Lane { std::array::from_fn(|t| a[t].map_or(0.0, |a| total[t] / a)) };
     let c_y = coefficient(&a_y);
-    match (p.outer_packed.as_slice(), b.part_weights.as_slice()) {
+    match (p.outer_active.as_slice(), b.part_weights.as_slice()) {
         // One input channel (no disturbance): one pass over X.
         ([w], [a_w]) => {
             let c_w = coefficient(a_w);
@@ -213,13 +224,16 @@ fn internal_step(p: &StepMatrices, b: &mut Batch) {
         s.mul_vec(image, &b.l);
     }
     let reference_norm = fall_back_to_an_image(&mut b.reference, &b.images);
-    for ((s, s_full), image) in p.inner_rows.iter().zip(&p.inner_factors).zip(&b.images) {
-        // M += S H = S - 2 (S w) w' / w'w, in one pass over M.
+    let parts = p.inner_rows.iter().zip(&p.inner_factors).zip(&p.inner_nonzero_rows).zip(&b.images);
+    for (((s, s_full), rows), image) in parts {
+        // M += S H = S - 2 (S w) w' / w'w, in one pass over the rows where S (and so S w) is
+        // not zero: elsewhere it would add exact zeros.
         let coef = reflection(&mut b.w, image, &b.reference, &reference_norm);
         s.mul_vec(&mut b.sw, &b.w);
         for ((m_col, s_col), w) in b.m.chunks_exact_mut(n).zip(s_full.as_slice().chunks_exact(n)).zip(&b.w) {
             let c: Lane = std::array::from_fn(|t| coef[t] * w[t]);
-            for ((m, &s), sw) in m_col.iter_mut().zip(s_col).zip(&b.sw) {
+            for &r in rows {
+                let (m, s, sw) = (&mut m_col[r], s_col[r], &b.sw[r]);
                 for t in 0..LANES {
                     m[t] = (m[t] + s) + c[t] * sw[t];
                 }
@@ -280,7 +294,8 @@ fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lan
 }
 
 /// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
-/// in [`ReachTube`] (`internal` empty for an outer-only tube).
+/// in reachguard's `ReachTube` (`internal` empty for an outer-only tube). Only the pattern's
+/// entries of the external shapes are written: the others must already be zero.
 pub struct BatchOutput<'a> {
     /// The batch's directions' good curves, `[direction][sample][n]`.
     pub good_curves: &'a mut [f64],
@@ -313,7 +328,12 @@ impl BatchOutput<'_> {
             }
         }
         let np = p.packing.len();
-        store_lanes(self.external, np, |t| at(t) * np, self.count, &b.x);
+        for t in 0..self.count {
+            let shape = &mut self.external[at(t) * np..(at(t) + 1) * np];
+            for (&e, v) in p.pattern.packed.iter().zip(&b.x) {
+                shape[e] = v[t];
+            }
+        }
         if with_internal {
             store_lanes(self.internal, np, |t| at(t) * np, self.count, &b.gram);
         }

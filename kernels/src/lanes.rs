@@ -9,11 +9,11 @@
 //!
 //! Symmetric matrices are stored packed (the lower triangle, column by column); products with
 //! the step matrix `Phi` skip its structural zeros (a quadrotor's `e^{A h}` has 23 non-zeros of
-//! 100), so `Phi X Phi'` costs about `nnz n + nnz n / 2` multiply-adds instead of `2 n^3`.
+//! 100). The external shapes keep only the entries that can be non-zero ([`crate::pattern`]).
 
 use crate::Mat;
 
-/// Good curves advanced together: four `f64` fill two 128-bit vector registers.
+/// Good curves advanced together: eight `f64`, four 128-bit vector registers (two 256-bit).
 pub const LANES: usize = 8;
 
 /// One value per good curve of a batch.
@@ -73,11 +73,14 @@ impl SparseRows {
         self.rows.iter().map(Vec::len).sum()
     }
 
-    /// Multiply-adds per lane of [`SparseRows::sandwich`]: `nnz n` for `A X`, then row `j`'s
-    /// non-zeros times the `n - j` entries of the lower triangle's column `j`.
-    pub fn sandwich_madds(&self) -> usize {
-        let n = self.rows.len();
-        self.nnz() * n + self.rows.iter().enumerate().map(|(j, row)| row.len() * (n - j)).sum::<usize>()
+    /// The non-zeros of row `i`, `(column, value)` in ascending columns.
+    pub fn row(&self, i: usize) -> &[(usize, f64)] {
+        &self.rows[i]
+    }
+
+    /// The rows holding at least one stored non-zero.
+    pub fn nonzero_rows(&self) -> Vec<usize> {
+        (0..self.rows.len()).filter(|&i| !self.rows[i].is_empty()).collect()
     }
 
     /// `out = A v` for lane vectors (`out` and `v` of length `ncols` / `nrows`).
@@ -96,33 +99,6 @@ impl SparseRows {
         let n = self.rows.len();
         for (m_col, out_col) in m.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
             self.mul_vec(out_col, m_col);
-        }
-    }
-
-    /// `out = A X A'` for a symmetric lane matrix `X` (packed), exactly symmetric; `tmp` is
-    /// scratch of `n x n` lanes.
-    pub fn sandwich(&self, out: &mut [Lane], x: &[Lane], packing: &Packing, tmp: &mut [Lane]) {
-        let n = packing.n;
-        // tmp = A X, column j: (A X)_ij = sum_k A_ik X_kj.
-        for j in 0..n {
-            let column = &packing.full_to_packed[j * n..(j + 1) * n];
-            for (i, row) in self.rows.iter().enumerate() {
-                let mut acc = ZERO;
-                for &(k, a) in row {
-                    mul_add(&mut acc, a, &x[column[k]]);
-                }
-                tmp[j * n + i] = acc;
-            }
-        }
-        // out_ij = sum_k (A X)_ik A_jk, lower triangle only.
-        for (j, row) in self.rows.iter().enumerate() {
-            for i in j..n {
-                let mut acc = ZERO;
-                for &(k, a) in row {
-                    mul_add(&mut acc, a, &tmp[k * n + i]);
-                }
-                out[packing.full_to_packed[j * n + i]] = acc;
-            }
         }
     }
 }
@@ -171,11 +147,6 @@ impl Packing {
         self.entries.iter().map(|&(i, j)| m[(i, j)]).collect()
     }
 
-    /// Broadcasts a symmetric matrix to packed lanes.
-    pub fn pack_lanes(&self, m: &Mat) -> Vec<Lane> {
-        self.entries.iter().map(|&(i, j)| [m[(i, j)]; LANES]).collect()
-    }
-
     /// `out = M M'` (packed) for a square lane matrix `M` (full, column-major).
     pub fn gram(&self, out: &mut [Lane], m: &[Lane]) {
         let n = self.n;
@@ -188,60 +159,31 @@ impl Packing {
         }
     }
 
-    /// `l' X l` lane-wise, with `ll` from [`Packing::outer_products`] of `l`.
-    pub fn quad_form(&self, x: &[Lane], ll: &[Lane]) -> Lane {
-        let mut acc = ZERO;
-        for (x, p) in x.iter().zip(ll) {
-            mul_add_lanes(&mut acc, x, p);
-        }
-        acc
-    }
-
-    /// `l' X l` lane-wise for a matrix shared by all lanes (packed, scalar).
-    pub fn quad_form_shared(&self, x: &[f64], ll: &[Lane]) -> Lane {
-        let mut acc = ZERO;
-        for (&x, p) in x.iter().zip(ll) {
-            mul_add(&mut acc, x, p);
-        }
-        acc
-    }
-
     /// The products `c_ij l_i l_j` of the packed entries (`c` as in
-    /// [`Packing::outer_products`]): `l' X l` is then a [`dot`] with the packed `X`, so one
+    /// [`crate::pattern::SymmetricPattern::outer_products`]): `l' X l` is then a [`dot`] with the packed `X`, so one
     /// direction costs `n (n + 1) / 2` multiply-adds per shape.
     pub fn products(&self, l: &[f64]) -> Vec<f64> {
         self.entries.iter().map(|&(i, j)| if i == j { l[i] * l[i] } else { 2.0 * l[i] * l[j] }).collect()
     }
+}
 
-    /// The products `c_ij l_i l_j` of the packed entries, `c = 1` on the diagonal and 2 off
-    /// it, so that `l' X l = sum_e X_e ll_e`.
-    pub fn outer_products(&self, out: &mut [Lane], l: &[Lane]) {
-        for (o, &(i, j)) in out.iter_mut().zip(&self.entries) {
-            let c = if i == j { 1.0 } else { 2.0 };
-            for t in 0..LANES {
-                o[t] = c * l[i][t] * l[j][t];
-            }
-        }
+/// `sum_e x_e ll_e` lane-wise: with `ll` from [`crate::pattern::SymmetricPattern::outer_products`]
+/// of `l`, the quadratic form `l' X l` of a shape `X` on the same entries.
+pub fn lane_quad_form(x: &[Lane], ll: &[Lane]) -> Lane {
+    let mut acc = ZERO;
+    for (x, p) in x.iter().zip(ll) {
+        mul_add_lanes(&mut acc, x, p);
     }
+    acc
+}
 
-    /// Lane-wise size of a packed lane matrix for the external-sum weight floor: its trace, or
-    /// `max_ij |X_ij|` where the trace is not positive (0 only for `X = 0`). For a PSD `X` this
-    /// is reachguard's `ellipsoid::minkowski::weight_floor`'s `max(trace, max |X_ij|)`: the trace is
-    /// the larger.
-    pub fn size(&self, x: &[Lane]) -> Lane {
-        let mut trace = ZERO;
-        for &e in &self.diagonal {
-            for t in 0..LANES {
-                trace[t] += x[e][t];
-            }
-        }
-        for t in 0..LANES {
-            if trace[t].is_nan() || trace[t] <= 0.0 {
-                trace[t] = x.iter().fold(0.0_f64, |m, v| m.max(v[t].abs()));
-            }
-        }
-        trace
+/// [`lane_quad_form`] for a shape shared by all lanes (scalar entries).
+pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
+    let mut acc = ZERO;
+    for (&x, p) in x.iter().zip(ll) {
+        mul_add(&mut acc, x, p);
     }
+    acc
 }
 
 /// Copies lane `t` of a packed lane matrix into a full column-major `n x n` slice.
@@ -271,6 +213,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pattern::{Sandwich, SymmetricPattern};
 
     fn lanes_of(m: &Mat, scale: [f64; LANES]) -> Vec<Lane> {
         m.as_slice().iter().map(|v| scale.map(|s| s * v)).collect()
@@ -290,8 +233,10 @@ mod tests {
         let x = &m * m.transpose();
         let scales: [f64; LANES] = std::array::from_fn(|t| [1.0, -2.0, 0.5, 3.0][t % 4] * (1 + t / 4) as f64);
         let x_lanes: Vec<Lane> = packing.pack(&x).iter().map(|v| scales.map(|s| s * s * v)).collect();
-        let (mut out, mut tmp) = (vec![ZERO; packing.len()], vec![ZERO; 16]);
-        rows.sandwich(&mut out, &x_lanes, &packing, &mut tmp);
+        let dense = SymmetricPattern::dense(&packing);
+        let sandwich = Sandwich::compile(&rows, &dense, &packing);
+        let (mut out, mut tmp) = (vec![ZERO; packing.len()], vec![ZERO; sandwich.scratch_len()]);
+        sandwich.apply(&mut out, &x_lanes, &mut tmp);
         let expected = &a * &x * a.transpose();
         let mut full = vec![0.0; 16];
         for (t, s) in scales.iter().enumerate() {
@@ -319,19 +264,20 @@ mod tests {
         let x = Mat::from_row_slice(3, 3, &[4.0, -1.0, 0.5, -1.0, 3.0, -7.0, 0.5, -7.0, 2.0]);
         let rows = [[1.0, 0.0, 2.0, -1.0], [0.5, 1.0, 0.0, 1.0], [-1.0, 0.0, 1.0, 3.0]];
         let l: Vec<Lane> = rows.iter().map(|r| std::array::from_fn(|t| r[t % 4])).collect();
+        let dense = SymmetricPattern::dense(&packing);
         let mut ll = vec![ZERO; packing.len()];
-        packing.outer_products(&mut ll, &l);
-        let xl: Vec<Lane> = packing.pack(&x).iter().map(|v| [*v; LANES]).collect();
-        let lane = packing.quad_form(&xl, &ll);
-        let shared = packing.quad_form_shared(&packing.pack(&x), &ll);
+        dense.outer_products(&mut ll, &l);
+        let xl: Vec<Lane> = dense.gather_lanes(&x);
+        let lane = lane_quad_form(&xl, &ll);
+        let shared = lane_quad_form_shared(&dense.gather(&x), &ll);
         for t in 0..LANES {
             let v = crate::Vector::from_iterator(3, l.iter().map(|li| li[t]));
             let expected = v.dot(&(&x * &v));
             assert!((lane[t] - expected).abs() < 1e-12 && (shared[t] - expected).abs() < 1e-12);
         }
-        assert_eq!(packing.size(&xl)[0], 9.0);
+        assert_eq!(dense.size(&xl)[0], 9.0);
         let indefinite: Vec<Lane> = xl.iter().map(|v| v.map(|x| -x)).collect();
-        assert_eq!(packing.size(&indefinite)[0], 7.0);
-        assert_eq!(packing.size(&vec![ZERO; 6])[0], 0.0);
+        assert_eq!(dense.size(&indefinite)[0], 7.0);
+        assert_eq!(dense.size(&vec![ZERO; 6])[0], 0.0);
     }
 }

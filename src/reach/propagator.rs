@@ -12,6 +12,7 @@ use crate::error::Result;
 use crate::linalg::{psd_sqrt, sqrt_quad_form, Mat, Vector};
 use reachguard_kernels::batch::StepMatrices;
 use reachguard_kernels::lanes::{Packing, SparseRows};
+use reachguard_kernels::pattern::{Sandwich, SymmetricPattern};
 
 /// Relative cut-off of singular values of `Phi'` when stepping a good curve backwards in time.
 /// Only stiff modes (`e^{lambda h}` below rounding) fall under it; the good curve then simply
@@ -40,8 +41,9 @@ pub struct Propagator {
     pub outer_parts: Vec<Mat>,
     /// Symmetric square root of `X0`.
     pub initial_factor: Mat,
-    /// The step matrices in the lane kernels' form (sparse rows, packed shapes), with the weight
-    /// floors of `outer_parts` and the inner input-set factors `(F B_i P_i B_i' F')^{1/2}`.
+    /// The step matrices in the lane kernels' form (sparse rows, the external shapes' pattern),
+    /// with the weight floors of `outer_parts` and the inner input-set factors
+    /// `(F B_i P_i B_i' F')^{1/2}`.
     pub kernel: StepMatrices,
 }
 
@@ -64,16 +66,22 @@ impl Propagator {
         let phi_t = step.phi.transpose();
         let phi_inv_t = pseudo_inverse(&phi_t)?;
         let packing = Packing::new(n);
+        let phi_rows = SparseRows::new(&step.phi);
+        let seeds: Vec<&Mat> = std::iter::once(problem.initial.shape()).chain(&outer_parts).collect();
+        let pattern = SymmetricPattern::closure(&phi_rows, &seeds, &packing);
         let kernel = StepMatrices {
-            phi_rows: SparseRows::new(&step.phi),
+            sandwich: Sandwich::compile(&phi_rows, &pattern, &packing),
+            outer_active: outer_parts.iter().map(|w| pattern.gather(w)).collect(),
+            pattern,
+            phi_rows,
             phi_inv_t_rows: SparseRows::with_cutoff(
                 &phi_inv_t,
                 GOOD_CURVE_CUTOFF * crate::linalg::max_abs(&phi_inv_t),
             ),
-            outer_packed: outer_parts.iter().map(|w| packing.pack(w)).collect(),
             outer_floors,
             weight_floor: WEIGHT_FLOOR,
             inner_rows: inner_factors.iter().map(SparseRows::new).collect(),
+            inner_nonzero_rows: inner_factors.iter().map(|s| SparseRows::new(s).nonzero_rows()).collect(),
             inner_factors,
             packing,
         };

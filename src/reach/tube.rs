@@ -398,6 +398,28 @@ mod tests {
     }
 
     #[test]
+    fn the_pattern_kernel_gives_the_dense_kernels_bits() {
+        use reachguard_kernels::pattern::{Sandwich, SymmetricPattern};
+        let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        s.samples = 40;
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[0];
+        let tube = compute_outer_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let kernel = &tube.propagator.kernel;
+        // The x, y and z chains (4 + 4 + 2 states) are decoupled: 10 + 10 + 3 entries.
+        assert_eq!(kernel.pattern.len(), 23);
+        let mut dense = tube.clone();
+        let k = &mut dense.propagator.kernel;
+        k.pattern = SymmetricPattern::dense(&k.packing);
+        k.sandwich = Sandwich::compile(&k.phi_rows, &k.pattern, &k.packing);
+        k.outer_active = dense.propagator.outer_parts.iter().map(|w| k.pattern.gather(w)).collect();
+        dense.external.fill(f64::NAN);
+        let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
+        assert!(propagate_all(&mut dense, &a.problem, &unit, false, 1));
+        assert!(dense.external.iter().zip(&tube.external).all(|(d, t)| d.to_bits() == t.to_bits()));
+    }
+
+    #[test]
     fn packed_accessors_match_the_unpacked_shapes() {
         let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
         s.samples = 10;
