@@ -94,6 +94,13 @@ impl SparseRows {
         }
     }
 
+    /// `out = A v` for one vector (`out` and `v` of length `nrows` / `ncols`).
+    pub fn mul_slice(&self, out: &mut [f64], v: &[f64]) {
+        for (o, row) in out.iter_mut().zip(&self.rows) {
+            *o = row.iter().map(|&(j, a)| a * v[j]).sum();
+        }
+    }
+
     /// `out = A M` for a square lane matrix `M` (full, column-major, `n x n`).
     pub fn mul_full(&self, out: &mut [Lane], m: &[Lane]) {
         let n = self.rows.len();
@@ -160,10 +167,23 @@ impl Packing {
     }
 
     /// The products `c_ij l_i l_j` of the packed entries (`c` as in
-    /// [`crate::pattern::SymmetricPattern::outer_products`]): `l' X l` is then a [`dot`] with the packed `X`, so one
-    /// direction costs `n (n + 1) / 2` multiply-adds per shape.
-    pub fn products(&self, l: &[f64]) -> Vec<f64> {
-        self.entries.iter().map(|&(i, j)| if i == j { l[i] * l[i] } else { 2.0 * l[i] * l[j] }).collect()
+    /// [`crate::pattern::SymmetricPattern::outer_products`]) into `out` (length [`Packing::len`]):
+    /// `l' X l` is then a [`dot`] with the packed `X`, so one direction costs `n (n + 1) / 2`
+    /// multiply-adds per shape.
+    pub fn products_into(&self, out: &mut [f64], l: &[f64]) {
+        for (o, &(i, j)) in out.iter_mut().zip(&self.entries) {
+            *o = packed_product(l, i, j);
+        }
+    }
+}
+
+/// `c_ij l_i l_j` for packed entry `(i, j)`: `c = 1` on the diagonal, 2 off it.
+#[inline(always)]
+fn packed_product(l: &[f64], i: usize, j: usize) -> f64 {
+    if i == j {
+        l[i] * l[i]
+    } else {
+        2.0 * l[i] * l[j]
     }
 }
 
@@ -200,12 +220,13 @@ pub fn unpack(packed: &[f64], packing: &Packing) -> Mat {
     Mat::from_iterator(n, n, packing.full_to_packed.iter().map(|&p| packed[p]))
 }
 
-/// `l' X l` for a packed `X` (no copy).
+/// `l' X l` for a packed `X` (no copy, no scratch; the same bits as a [`dot`] with
+/// [`Packing::products_into`]).
 pub fn packed_quad_form(packed: &[f64], packing: &Packing, l: &[f64]) -> f64 {
-    dot(packed, &packing.products(l))
+    packed.iter().zip(&packing.entries).map(|(x, &(i, j))| x * packed_product(l, i, j)).sum()
 }
 
-/// `sum_e a_e b_e`; with `b` from [`Packing::products`] of `l`, the quadratic form `l' A l`.
+/// `sum_e a_e b_e`; with `b` from [`Packing::products_into`] of `l`, the quadratic form `l' A l`.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(a, b)| a * b).sum()
 }

@@ -96,6 +96,26 @@ impl SymmetricPattern {
         }
     }
 
+    /// `l' X l` of one shape `X` given on the active entries (inactive ones are zeros), with
+    /// no scratch: the cheap form for a single direction. Four partial sums, so that the adds
+    /// do not wait on each other (the rigorous support bound runs this once per step).
+    pub fn quad_form(&self, x: &[f64], l: &[f64]) -> f64 {
+        let term =
+            |&(i, j): &(usize, usize), x: f64| if i == j { x * l[i] * l[i] } else { 2.0 * x * l[i] * l[j] };
+        let mut acc = [0.0; 4];
+        let (entries, x_head) = (self.entries.chunks_exact(4), x.chunks_exact(4));
+        let (entries_tail, x_tail) = (entries.remainder(), x_head.remainder());
+        for (e, x) in entries.zip(x_head) {
+            for k in 0..4 {
+                acc[k] += term(&e[k], x[k]);
+            }
+        }
+        for (e, &x) in entries_tail.iter().zip(x_tail) {
+            acc[0] += term(e, x);
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
     /// Lane-wise size of a shape on the active entries, for the external-sum weight floor: its
     /// trace, or `max_ij |X_ij|` where the trace is not positive (0 only for `X = 0`). For a PSD
     /// `X` this is reachguard's `ellipsoid::minkowski::weight_floor`'s `max(trace, max |X_ij|)`:
@@ -298,5 +318,29 @@ mod tests {
                 assert!((want[a][t] - scale[t] * expected[(i, j)]).abs() < 1e-12 * scale[t]);
             }
         }
+    }
+
+    #[test]
+    fn the_scalar_forms_match_the_dense_products() {
+        let phi_m = block_phi();
+        let packing = Packing::new(5);
+        let phi = SparseRows::new(&phi_m);
+        let block =
+            Mat::from_fn(5, 5, |i, j| if (i < 2) == (j < 2) { 1.0 / (1 + i + j) as f64 } else { 0.0 });
+        let pattern = SymmetricPattern::closure(&phi, &[&block], &packing);
+        let l = [0.3, -1.2, 0.7, 2.0, -0.4];
+        let v = crate::Vector::from_column_slice(&l);
+        let want = v.dot(&(&block * &v));
+        let got = pattern.quad_form(&pattern.gather(&block), &l);
+        assert!((got - want).abs() < 1e-14 * want.abs(), "{got} vs {want}");
+        let mut out = [0.0; 5];
+        phi.mul_slice(&mut out, &l);
+        let expected = &phi_m * &v;
+        assert!(out.iter().zip(expected.iter()).all(|(a, b)| (a - b).abs() < 1e-15));
+        let mut ll = vec![0.0; packing.len()];
+        packing.products_into(&mut ll, &l);
+        let packed = packing.pack(&block);
+        assert!(crate::lanes::dot(&packed, &ll) == crate::lanes::packed_quad_form(&packed, &packing, &l));
+        assert!((crate::lanes::dot(&packed, &ll) - want).abs() < 1e-14 * want.abs());
     }
 }

@@ -33,6 +33,8 @@ pub struct Propagator {
     pub phi: Mat,
     /// `Phi'`.
     pub phi_t: Mat,
+    /// `Phi'`, its structural zeros skipped (steps the rigorous bound's directions).
+    pub phi_t_rows: SparseRows,
     /// Pseudo-inverse of `Phi'`: advances a good curve, `l_{k+1} = Phi^{-T} l_k`.
     pub phi_inv_t: Mat,
     /// Centre shift of one step, `sum_i F B_i p_i`.
@@ -87,6 +89,7 @@ impl Propagator {
         };
         Ok(Propagator {
             h,
+            phi_t_rows: SparseRows::new(&phi_t),
             kernel,
             phi: step.phi,
             phi_t,
@@ -104,15 +107,26 @@ impl Propagator {
 
     /// Rigorous upper bound on `rho(l | R(k h)) - <l, c_k>` for any `l`: the support of the
     /// Minkowski sum of the per-step outer sets, `sqrt(l' Phi^k X0 Phi^k' l) +
-    /// sum_{j<k} sum_i sqrt(l' Phi^j h W_i Phi^j' l)`. Cost `O(k n^2)`.
+    /// sum_{j<k} sum_i sqrt(l' Phi^j h W_i Phi^j' l)`. Cost `O(k n^2)` at most: per step one
+    /// product with `Phi'` on its non-zeros and the `h W_i` on the external shapes' pattern
+    /// (which holds their non-zeros), with no allocation, since the verifier calls it at every
+    /// sample that the externals alone do not prove.
     pub fn half_width_upper_bound(&self, initial_shape: &Mat, l: &Vector, steps: usize) -> f64 {
-        let mut v = l.clone();
+        let pattern = &self.kernel.pattern;
+        let mut v = l.as_slice().to_vec();
+        let mut next = vec![0.0; v.len()];
         let mut sum = 0.0;
         for _ in 0..steps {
-            sum += self.outer_parts.iter().map(|w| sqrt_quad_form(w, &v)).sum::<f64>();
-            v = &self.phi_t * &v;
+            sum += self
+                .kernel
+                .outer_active
+                .iter()
+                .map(|w| pattern.quad_form(w, &v).max(0.0).sqrt())
+                .sum::<f64>();
+            self.phi_t_rows.mul_slice(&mut next, &v);
+            std::mem::swap(&mut v, &mut next);
         }
-        sum + sqrt_quad_form(initial_shape, &v)
+        sum + sqrt_quad_form(initial_shape, &Vector::from_vec(v))
     }
 }
 

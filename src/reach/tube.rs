@@ -201,22 +201,57 @@ fn worker_threads(batches: usize, values: usize) -> usize {
 }
 
 /// The external ellipsoids of one tube at one sample, projected on position (`p x p` blocks,
-/// column-major) with the world centre: the support along a position direction costs `D p^2`
+/// packed) with the world centre: the support along a position direction costs `D p^2`
 /// instead of `D n^2`, which is what the searches for separating directions spend their time on.
+/// The blocks are stored in groups of [`LANES`] directions, entry-major, so that one direction
+/// `l` meets eight shapes per multiply-add (each shape's sum keeps its order: the same bits as
+/// one shape at a time).
 pub struct PositionExternals {
     packing: Packing,
     centre: Vector,
-    /// The blocks, packed.
-    blocks: Vec<f64>,
+    /// `[group][packed entry][lane]`; a last, partial group repeats its first direction.
+    groups: Vec<[f64; LANES]>,
 }
 
 impl PositionExternals {
     /// Upper bound of the world support along position direction `l` (the least external one).
     pub fn support(&self, l: &Vector) -> f64 {
-        let shapes = self.blocks.chunks_exact(self.packing.len());
-        l.dot(&self.centre) + least_half_width(shapes, &self.packing, l.as_slice()).0
+        let np = self.packing.len();
+        let mut ll = [0.0; STACK_PRODUCTS];
+        let least = if np <= STACK_PRODUCTS {
+            self.packing.products_into(&mut ll[..np], l.as_slice());
+            self.least_form(&ll[..np])
+        } else {
+            let mut heap = vec![0.0; np];
+            self.packing.products_into(&mut heap, l.as_slice());
+            self.least_form(&heap)
+        };
+        // sqrt is increasing, so the least square root is the root of the least form.
+        let root = if least == f64::INFINITY { least } else { least.max(0.0).sqrt() };
+        l.dot(&self.centre) + root
+    }
+
+    /// `min_d l' X_d l` from the products `ll` of `l` (`+inf` for no shape).
+    fn least_form(&self, ll: &[f64]) -> f64 {
+        let mut least = f64::INFINITY;
+        if ll.is_empty() {
+            return if self.groups.is_empty() { least } else { 0.0 };
+        }
+        for group in self.groups.chunks_exact(ll.len()) {
+            let mut q = [0.0; LANES];
+            for (x, &p) in group.iter().zip(ll) {
+                for t in 0..LANES {
+                    q[t] += x[t] * p;
+                }
+            }
+            least = q.iter().fold(least, |m, &v| if v < m { v } else { m });
+        }
+        least
     }
 }
+
+/// Packed sizes up to this (`n <= 10`) take [`least_half_width`]'s products on the stack.
+const STACK_PRODUCTS: usize = 55;
 
 /// `min_d sqrt(l' X_d l)` over packed shapes, and the index `d` attaining it (`+inf` and 0 for
 /// none).
@@ -225,8 +260,17 @@ fn least_half_width<'a>(
     packing: &Packing,
     l: &[f64],
 ) -> (f64, usize) {
-    let ll = packing.products(l);
-    let (least, d) = shapes.map(|x| dot(x, &ll)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
+    // The searches for separating directions call this thousands of times per certificate:
+    // small packings (positions, n <= 10) keep their products on the stack.
+    let (mut stack, mut heap) = ([0.0; STACK_PRODUCTS], Vec::new());
+    let ll = if packing.len() <= STACK_PRODUCTS {
+        &mut stack[..packing.len()]
+    } else {
+        heap.resize(packing.len(), 0.0);
+        heap.as_mut_slice()
+    };
+    packing.products_into(ll, l);
+    let (least, d) = shapes.map(|x| dot(x, ll)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
         if q < best.0 {
             (q, d)
         } else {
@@ -337,15 +381,17 @@ impl ReachTube {
     /// world centre on those axes), for cheap supports along directions in that subspace.
     pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
         let block = Packing::new(axes.len());
-        let mut blocks = Vec::with_capacity(self.direction_count * block.len());
         let packing = &self.propagator.kernel.packing;
-        for d in 0..self.direction_count {
-            let shape = self.external_packed(d, k);
-            blocks.extend(
-                block.entries.iter().map(|&(i, j)| shape[packing.full_to_packed[axes[j] * self.n + axes[i]]]),
-            );
+        let at: Vec<usize> =
+            block.entries.iter().map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]]).collect();
+        let mut groups = Vec::with_capacity(self.direction_count.div_ceil(LANES) * block.len());
+        for first in (0..self.direction_count).step_by(LANES) {
+            // A missing direction repeats the group's first, which leaves the least form as it is.
+            let direction = |t: usize| if first + t < self.direction_count { first + t } else { first };
+            let shapes: [&[f64]; LANES] = std::array::from_fn(|t| self.external_packed(direction(t), k));
+            groups.extend(at.iter().map(|&e| std::array::from_fn(|t| shapes[t][e])));
         }
-        PositionExternals { packing: block, centre, blocks }
+        PositionExternals { packing: block, centre, groups }
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.
@@ -437,6 +483,46 @@ mod tests {
                 (tube.internal_half_width(d, k, &l) - crate::linalg::sqrt_quad_form(&m, &l)).abs() < 1e-12
             );
             assert_eq!(tube.external_variance(d, k, 4), x[(4, 4)]);
+        }
+    }
+
+    #[test]
+    fn position_supports_and_the_rigorous_bound_match_their_dense_forms() {
+        let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        s.samples = 12;
+        // 13 directions: two groups of eight, the second partial.
+        s.directions.count = Some(13);
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[0];
+        let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let axes = &a.model.position_axes;
+        let centre = Vector::from_vec(vec![1.0, -2.0, 0.5]);
+        for k in [0, 5, 12] {
+            let externals = tube.position_externals(k, axes, centre.clone());
+            for l in [[1.0, 0.0, 0.0], [0.6, -0.8, 0.0], [0.2, 0.3, -0.93]] {
+                let l = Vector::from_column_slice(&l);
+                let least = (0..tube.direction_count)
+                    .map(|d| {
+                        let x = tube.external_shape(d, k).select_rows(axes).select_columns(axes);
+                        crate::linalg::sqrt_quad_form(&x, &l)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                let got = externals.support(&l);
+                assert!((got - (l.dot(&centre) + least)).abs() < 1e-14, "sample {k}: {got}");
+            }
+            // The rigorous bound, as its formula reads, with dense products.
+            let p = &tube.propagator;
+            let l = Vector::from_fn(tube.n, |i, _| (i as f64 * 0.9).cos());
+            let steps = k * prepared.grid.substeps;
+            let mut v = l.clone();
+            let mut want = 0.0;
+            for _ in 0..steps {
+                want += p.outer_parts.iter().map(|w| crate::linalg::sqrt_quad_form(w, &v)).sum::<f64>();
+                v = &p.phi_t * &v;
+            }
+            want += crate::linalg::sqrt_quad_form(&tube.initial_shape, &v);
+            let got = p.half_width_upper_bound(&tube.initial_shape, &l, steps);
+            assert!((got - want).abs() < 1e-13 * want, "sample {k}: {got} vs {want}");
         }
     }
 }

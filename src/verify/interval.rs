@@ -26,6 +26,7 @@
 use crate::dynamics::LinearizedModel;
 use crate::linalg::{sqrt_quad_form, Mat, Vector};
 use crate::reach::{ReachProblem, ReachTube};
+use reachguard_kernels::lanes::SparseRows;
 
 /// Largest Taylor order `K`.
 pub const MAX_ORDER: usize = 12;
@@ -39,7 +40,8 @@ const SCALE_FLOOR_REL: f64 = 1e-9;
 pub struct IntervalBound {
     delta: f64,
     order: usize,
-    a_t: Mat,
+    /// `A'`, its zeros skipped.
+    a_t: SparseRows,
     scale: Vector,
     state_tail: f64,
     input_tail: f64,
@@ -50,7 +52,8 @@ pub struct IntervalBound {
 
 #[derive(Debug, Clone)]
 struct Channel {
-    b_t: Mat,
+    /// `B_i'`, its zeros skipped.
+    b_t: SparseRows,
     center: Vector,
     shape: Mat,
     /// `|D^{-1} B_i|_F max_{u in U_i} |u|`.
@@ -61,7 +64,8 @@ impl IntervalBound {
     /// The bound for `tube` of `problem` (deviation coordinates) on `model`'s steady trajectory.
     pub fn new(problem: &ReachProblem, model: &LinearizedModel, tube: &ReachTube) -> Self {
         let n = tube.n;
-        let scale = state_scale(tube);
+        let variances = external_variances(tube);
+        let scale = state_scale(tube, &least_variances(tube, &variances));
         let scaled_a = Mat::from_fn(n, n, |i, j| problem.a[(i, j)] * scale[j] / scale[i]);
         let delta = tube.grid.sample_step();
         let x = scaled_a.norm() * delta;
@@ -74,18 +78,18 @@ impl IntervalBound {
                     Mat::from_fn(c.matrix.nrows(), c.matrix.ncols(), |i, j| c.matrix[(i, j)] / scale[i]);
                 let max_norm = c.set.center().norm() + c.set.shape().trace().max(0.0).sqrt();
                 Channel {
-                    b_t: c.matrix.transpose(),
+                    b_t: SparseRows::new(&c.matrix.transpose()),
                     center: c.set.center().clone(),
                     shape: c.set.shape().clone(),
                     tail_weight: scaled_b.norm() * max_norm,
                 }
             })
             .collect();
-        let scaled_radius = (0..tube.sample_count()).map(|k| scaled_radius(tube, &scale, k)).collect();
+        let scaled_radius = scaled_radii(tube, &scale, &variances);
         IntervalBound {
             delta,
             order,
-            a_t: problem.a.transpose(),
+            a_t: SparseRows::new(&problem.a.transpose()),
             scale,
             state_tail: tail(x, order),
             input_tail: tail(x, order - 1),
@@ -107,19 +111,23 @@ impl IntervalBound {
     pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize, precise: bool) -> f64 {
         let delta = self.delta;
         let mut total = delta * l.dot(&self.trim_rate).max(0.0);
-        // power = A'^k l; coefficient = Delta^k / k!.
+        // power = A'^k l; coefficient = Delta^k / k!. The buffers are reused over the orders: the
+        // verifier calls this at every sample, for every candidate direction.
         let mut power = l.clone();
+        let mut next = Vector::zeros(l.len());
+        let mut inputs: Vec<Vector> = self.channels.iter().map(|c| Vector::zeros(c.center.len())).collect();
         let mut coefficient = 1.0;
         // The external that bounds the first order best, for the higher ones.
         let mut tightest = 0;
         for k in 0..self.order {
             // Inputs: Delta^{k+1} / (k+1)! [rho(B' A'^k l | U)]+.
             let input_coefficient = coefficient * delta / (k + 1) as f64;
-            for c in &self.channels {
-                let v = &c.b_t * &power;
-                total += input_coefficient * (v.dot(&c.center) + sqrt_quad_form(&c.shape, &v)).max(0.0);
+            for (c, v) in self.channels.iter().zip(&mut inputs) {
+                c.b_t.mul_slice(v.as_mut_slice(), power.as_slice());
+                total += input_coefficient * (v.dot(&c.center) + sqrt_quad_form(&c.shape, v)).max(0.0);
             }
-            power = &self.a_t * &power;
+            self.a_t.mul_slice(next.as_mut_slice(), power.as_slice());
+            std::mem::swap(&mut power, &mut next);
             coefficient = input_coefficient;
             // The first-order term ("speed times step") dominates: give it the best bound (the
             // least external support, with `precise` the rigorous per-step one too). The higher
@@ -167,18 +175,41 @@ fn tail(x: f64, order: usize) -> f64 {
     }
 }
 
+/// The externals' variances `max(X_d,ii, 0)`, flat `[direction][sample][state]`: the two
+/// passes below read these instead of the shapes (a quadrotor tube's shapes are 2.6 MB, their
+/// diagonals a twentieth of that).
+fn external_variances(tube: &ReachTube) -> Vec<f64> {
+    let mut out = Vec::with_capacity(tube.direction_count * tube.sample_count() * tube.n);
+    for d in 0..tube.direction_count {
+        for k in 0..tube.sample_count() {
+            out.extend((0..tube.n).map(|i| tube.external_variance(d, k, i).max(0.0)));
+        }
+    }
+    out
+}
+
+/// Per sample and state, the least of the `variances` over the directions, flat
+/// `[sample][state]` (`+inf` for a tube without directions).
+fn least_variances(tube: &ReachTube, variances: &[f64]) -> Vec<f64> {
+    let per_direction = tube.sample_count() * tube.n;
+    let mut least = vec![f64::INFINITY; per_direction];
+    for direction in variances.chunks_exact(per_direction.max(1)) {
+        for (v, &x) in least.iter_mut().zip(direction) {
+            *v = v.min(x);
+        }
+    }
+    least
+}
+
 /// `D`: per state, the largest `|c_i| + half-width_i` over the samples (half-width from the
 /// external with the least extent along `e_i`), floored so that `D^{-1}` stays finite.
-fn state_scale(tube: &ReachTube) -> Vector {
+fn state_scale(tube: &ReachTube, least_variances: &[f64]) -> Vector {
     let n = tube.n;
     let mut scale = Vector::zeros(n);
     for k in 0..tube.sample_count() {
         for i in 0..n {
             // sqrt is increasing: the root of the least variance is the least root.
-            let half_width = (0..tube.direction_count)
-                .map(|d| tube.external_variance(d, k, i).max(0.0))
-                .fold(f64::INFINITY, f64::min)
-                .sqrt();
+            let half_width = least_variances[k * n + i].sqrt();
             let half_width = if half_width.is_finite() { half_width } else { 0.0 };
             scale[i] = f64::max(scale[i], tube.centers[k][i].abs() + half_width);
         }
@@ -188,18 +219,22 @@ fn state_scale(tube: &ReachTube) -> Vector {
     scale.map(|s| s.max(floor))
 }
 
-/// `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + min_d sqrt(tr(D^{-1} X_d D^{-1}))`.
-fn scaled_radius(tube: &ReachTube, scale: &Vector, k: usize) -> f64 {
-    let centre = tube.centers[k].component_div(scale).norm();
-    let spread = (0..tube.direction_count)
-        .map(|d| {
-            (0..tube.n)
-                .map(|i| tube.external_variance(d, k, i).max(0.0) / (scale[i] * scale[i]))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .fold(f64::INFINITY, f64::min);
-    centre + if spread.is_finite() { spread } else { 0.0 }
+/// Per sample `k`, `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + min_d sqrt(tr(D^{-1} X_d D^{-1}))`,
+/// from the externals' `variances`.
+fn scaled_radii(tube: &ReachTube, scale: &Vector, variances: &[f64]) -> Vec<f64> {
+    let n = tube.n.max(1);
+    let mut spread = vec![f64::INFINITY; tube.sample_count()];
+    for direction in variances.chunks_exact(n * tube.sample_count()) {
+        for (least, sample) in spread.iter_mut().zip(direction.chunks_exact(n)) {
+            let value = sample.iter().zip(scale.iter()).map(|(v, s)| v / (s * s)).sum::<f64>().sqrt();
+            *least = least.min(value);
+        }
+    }
+    spread
+        .iter()
+        .enumerate()
+        .map(|(k, s)| tube.centers[k].component_div(scale).norm() + if s.is_finite() { *s } else { 0.0 })
+        .collect()
 }
 
 #[cfg(test)]
