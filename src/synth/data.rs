@@ -96,6 +96,23 @@ impl SupportData {
 /// Support data of `problem`'s reach set along `l` at `tau = steps * h`. The control is channel
 /// 0; disturbance channels do not depend on the new control set and go into `constant`.
 pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
+    support_data_with(problem, l, h, steps, true)
+}
+
+/// [`support_data`] without the quadrature of `int |g|`, for callers that use only the per-step
+/// bound ([`SupportData::step_bound`]): `abs_integral` is then the per-step Cauchy–Schwarz
+/// bound, still a rigorous upper bound but looser. (The quadrature costs more than the rest.)
+pub fn step_support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
+    support_data_with(problem, l, h, steps, false)
+}
+
+fn support_data_with(
+    problem: &ReachProblem,
+    l: &Vector,
+    h: f64,
+    steps: usize,
+    quadrature: bool,
+) -> Result<SupportData> {
     let n = problem.state_dim();
     if l.len() != n {
         return Err(Error::new(ErrorCode::DimensionMismatch, "l must have the state dimension"));
@@ -117,9 +134,12 @@ pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) ->
     let (step_roots, remainders) = step_gram_roots(&problem.a, &c, l, h, steps)?;
     let step_remainder = h.sqrt() * remainders;
     let cauchy_schwarz: f64 = step_roots.iter().map(|r| r.norm() * h.sqrt()).sum::<f64>() + step_remainder;
-    let abs_integral =
+    let abs_integral = if quadrature {
         quadrature_of_abs_g(problem, control.matrix.clone(), control.set.shape().clone(), l, h, tau)?
-            .min(cauchy_schwarz);
+            .min(cauchy_schwarz)
+    } else {
+        cauchy_schwarz
+    };
     Ok(SupportData { constant, linear, abs_integral, step_roots, step_remainder, h })
 }
 
@@ -148,15 +168,18 @@ fn disturbance_support(
 fn step_gram_roots(a: &Mat, c: &Mat, l: &Vector, h: f64, steps: usize) -> Result<(Vec<Mat>, f64)> {
     let one_step = discretize(&a.transpose(), &[l * l.transpose()], h)?;
     let phi = discretize(a, &[], h)?.phi;
-    let mut v = one_step.gramians.into_iter().next().unwrap_or_else(|| Mat::zeros(a.nrows(), a.nrows()));
-    // v_j = Phi(j h)' V Phi(j h) belongs to the step whose far end is j steps before tau.
+    let v = one_step.gramians.into_iter().next().unwrap_or_else(|| Mat::zeros(a.nrows(), a.nrows()));
+    // G for the step whose far end is j steps before tau is D_j V D_j' with D_j = C Phi(j h)',
+    // carried step by step (`m x n` times `n x n`, not two `n x n` products of `Phi(j h)' V Phi(j h)`).
+    let mut d = c.clone();
+    let phi_t = phi.transpose();
     let mut by_age = Vec::with_capacity(steps);
     let mut dropped = 0.0;
     for _ in 0..steps {
-        let (root, remainder) = clean_factor(&(c * &v * c.transpose()))?;
+        let (root, remainder) = clean_factor(&crate::linalg::symmetrize(&(&d * &v * d.transpose())))?;
         by_age.push(root);
         dropped += remainder;
-        v = phi.transpose() * &v * &phi;
+        d = &d * &phi_t;
     }
     by_age.reverse();
     Ok((by_age, dropped))
@@ -260,6 +283,22 @@ mod tests {
         let bound = data.support_upper_bound(&Vector::zeros(3), &Mat::identity(3, 3));
         assert!(bound >= exact.value - 1e-12);
         assert!(bound - exact.value <= 1e-3 * (exact.value - data.constant));
+    }
+
+    #[test]
+    fn the_step_data_skip_only_the_quadrature() {
+        let p = quadrotor_problem();
+        let l = Vector::from_fn(10, |i, _| if i < 3 { 0.6 - 0.3 * i as f64 } else { 0.0 }).normalize();
+        let (full, steps_only) =
+            (support_data(&p, &l, 0.025, 160).unwrap(), step_support_data(&p, &l, 0.025, 160).unwrap());
+        assert_eq!(full.constant, steps_only.constant);
+        assert_eq!(full.linear, steps_only.linear);
+        assert_eq!(full.step_roots, steps_only.step_roots);
+        let q_root = Mat::from_diagonal(&Vector::from_vec(vec![0.9, 0.5, 0.7]));
+        assert_eq!(full.step_bound(&q_root), steps_only.step_bound(&q_root));
+        // Without the quadrature the integral is the per-step bound: above it, still sound.
+        assert!(steps_only.abs_integral >= full.abs_integral);
+        assert!(steps_only.abs_integral <= 1.01 * full.abs_integral);
     }
 
     #[test]

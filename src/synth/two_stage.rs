@@ -16,7 +16,7 @@
 
 use serde::Serialize;
 
-use super::data::{support_data, SupportData};
+use super::data::{step_support_data, support_data, SupportData};
 use super::encounter::{nominal_position, Encounter};
 use super::stage::{MarginRow, StageOutcome, StageProblem};
 use crate::ellipsoid::Ellipsoid;
@@ -89,7 +89,7 @@ pub fn yielding_support_bound(
 ) -> Result<f64> {
     let l_b = yielding_final.model.embed_position(&constraint.direction);
     let (h, steps) = steps_to(prepared, constraint.sample);
-    let data = support_data(&yielding_final.problem, &l_b, h, steps)?;
+    let data = step_support_data(&yielding_final.problem, &l_b, h, steps)?;
     // In B's final coordinates its set is the unit ball: q = 0, Q = I.
     let m = data.linear.len();
     Ok(data.constant
