@@ -293,20 +293,26 @@ def cvxpy_section(cv, native) -> list[str]:
     return out
 
 
-NOTES = """## Notes (where the time goes, measured before)
+NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 2026-12-16)
 
-- Reach: per direction and step the recursions do about 2.5 kflop of scalar code on 10x10
-  matrices (the count above); the internal set's `M M'` at every sample is the largest single
-  kernel. Any method that stores every shape writes 2 x 30 x 201 x 2 shapes of 100 doubles,
-  19 MB, for the quadrotor scenario: about 2 ms at this machine's memory bandwidth, so the 2 ms
-  target also needs packed (symmetric) storage.
-- wasm: the module is built for size (opt-level "s": with opt-level 3 for the engine's own crate
-  the `.wasm` is 1.03 MB and 420 KB gzipped, over the 1 MB / 350 KiB targets, for about 1.4x the
-  speed) and with `simd128`. In Node `reach` includes copying the shapes into `Float64Array`s.
+- Reach (one thread, quadrotor): the lane kernels are nearly all of it. The internal
+  recursion's step (`Phi M`, `M' l`, the reflections) about 42%, the internal shapes `M M'` at
+  every sample 22%, writing the samples into the tube 11%, zeroing the tube's storage 9%,
+  `Phi X Phi'` on the external pattern 8%. The tube stores packed shapes (2 aircraft x 30
+  directions x 201 samples x 2 shapes x 55 doubles, 10.6 MB); the vector code is SSE2
+  (a build for this CPU's AVX-512 was 12% faster: the kernels wait on memory and latency more
+  than on arithmetic).
+- wasm: the module is built for size (opt-level "s", the kernels crate at 3) and with
+  `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
+  into `Float64Array`s (19 MB): about a quarter of the call; the kernels about a third.
 - The page: the edit-to-redraw time is the worker's `reach` with certificate and drawings in the
   module (`tubes: false`, no shape crosses into JS); transfer and drawing take under 10 ms.
+- Certificate: for the samples the externals alone do not prove, the rigorous per-step bound
+  (`O(k)` per direction at sample `k`) and the random search for a separating direction.
 - Synthesis: `solve` runs rounds of Part I + Part II, the final tubes (outer only) and their
-  certificate; the tubes and the certificate are most of it, Clarabel about an eighth.
+  certificates. On the quadrotor scenario Clarabel is about half (11 conic programs of up to
+  180 variables and 700 rows, 15-20 interior-point iterations each, mostly KKT solves with
+  iterative refinement), the certificates a quarter, the tubes and support data the rest.
 """
 
 
