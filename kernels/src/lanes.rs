@@ -206,6 +206,22 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
     acc
 }
 
+/// `min` over groups and lanes of `sum_e x_e ll_e`, for shapes stored [`LANES`] to a group,
+/// entry-major (`groups[g * ll.len() + e][t]`, `ll` not empty): the least quadratic form of
+/// many shapes along one direction, eight shapes per multiply-add. Each shape's sum keeps its
+/// order (the bits of a [`dot`]); `+inf` for no group.
+pub fn least_lane_form(groups: &[Lane], ll: &[f64]) -> f64 {
+    let mut least = f64::INFINITY;
+    for group in groups.chunks_exact(ll.len()) {
+        let mut q = ZERO;
+        for (x, &p) in group.iter().zip(ll) {
+            mul_add(&mut q, p, x);
+        }
+        least = q.iter().fold(least, |m, &v| if v < m { v } else { m });
+    }
+    least
+}
+
 /// Copies lane `t` of a packed lane matrix into a full column-major `n x n` slice.
 #[cfg(test)]
 fn unpack_lane(out: &mut [f64], x: &[Lane], packing: &Packing, t: usize) {

@@ -135,16 +135,22 @@ pub fn search_unit_direction(
     let mut rng = SplitMix64(seed);
     let (mut best, mut best_value) = (start, start_value);
     let mut radius = 0.3;
+    // One buffer for every trial: the verifier runs this search at each sample it cannot prove
+    // at once, and `f` itself is cheap.
+    let mut trial = Vector::zeros(best.len());
     for _ in 0..trials {
-        let trial = &best + Vector::from_fn(best.len(), |_, _| rng.normal() * radius);
+        for (t, b) in trial.iter_mut().zip(best.iter()) {
+            *t = b + rng.normal() * radius;
+        }
         let norm = trial.norm();
         if !(norm > 0.0 && norm.is_finite()) {
             continue;
         }
-        let trial = trial / norm;
+        trial /= norm;
         let value = f(&trial);
         if value > best_value {
-            (best, best_value) = (trial, value);
+            best.copy_from(&trial);
+            best_value = value;
         } else {
             radius = (radius * shrink).max(1e-4);
         }

@@ -9,7 +9,7 @@
 
 use reachguard_kernels::batch::{propagate_batch, BatchOutput, Start, Steps};
 
-use super::lanes::{dot, packed_quad_form, unpack, Packing, LANES};
+use super::lanes::{dot, least_lane_form, packed_quad_form, unpack, Packing, LANES};
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
@@ -233,20 +233,10 @@ impl PositionExternals {
 
     /// `min_d l' X_d l` from the products `ll` of `l` (`+inf` for no shape).
     fn least_form(&self, ll: &[f64]) -> f64 {
-        let mut least = f64::INFINITY;
         if ll.is_empty() {
-            return if self.groups.is_empty() { least } else { 0.0 };
+            return if self.groups.is_empty() { f64::INFINITY } else { 0.0 };
         }
-        for group in self.groups.chunks_exact(ll.len()) {
-            let mut q = [0.0; LANES];
-            for (x, &p) in group.iter().zip(ll) {
-                for t in 0..LANES {
-                    q[t] += x[t] * p;
-                }
-            }
-            least = q.iter().fold(least, |m, &v| if v < m { v } else { m });
-        }
-        least
+        least_lane_form(&self.groups, ll)
     }
 }
 
