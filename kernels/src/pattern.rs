@@ -269,6 +269,25 @@ mod tests {
         )
     }
 
+    /// `block_phi` and a shape on its two blocks, with their pattern.
+    struct Fixture {
+        phi_m: Mat,
+        packing: Packing,
+        phi: SparseRows,
+        block: Mat,
+        pattern: SymmetricPattern,
+    }
+
+    fn fixture() -> Fixture {
+        let phi_m = block_phi();
+        let packing = Packing::new(5);
+        let phi = SparseRows::new(&phi_m);
+        let block =
+            Mat::from_fn(5, 5, |i, j| if (i < 2) == (j < 2) { 1.0 / (1 + i + j) as f64 } else { 0.0 });
+        let pattern = SymmetricPattern::closure(&phi, &[&block], &packing);
+        Fixture { phi_m, packing, phi, block, pattern }
+    }
+
     #[test]
     fn the_closure_of_block_diagonal_seeds_keeps_the_blocks() {
         let packing = Packing::new(5);
@@ -288,12 +307,7 @@ mod tests {
 
     #[test]
     fn the_compiled_sandwich_matches_the_dense_product_bit_for_bit_on_its_pattern() {
-        let phi_m = block_phi();
-        let packing = Packing::new(5);
-        let phi = SparseRows::new(&phi_m);
-        let block =
-            Mat::from_fn(5, 5, |i, j| if (i < 2) == (j < 2) { 1.0 / (1 + i + j) as f64 } else { 0.0 });
-        let pattern = SymmetricPattern::closure(&phi, &[&block], &packing);
+        let Fixture { phi_m, packing, phi, block, pattern } = fixture();
         let dense = SymmetricPattern::dense(&packing);
         let sparse = Sandwich::compile(&phi, &pattern, &packing);
         let full = Sandwich::compile(&phi, &dense, &packing);
@@ -322,12 +336,7 @@ mod tests {
 
     #[test]
     fn the_scalar_forms_match_the_dense_products() {
-        let phi_m = block_phi();
-        let packing = Packing::new(5);
-        let phi = SparseRows::new(&phi_m);
-        let block =
-            Mat::from_fn(5, 5, |i, j| if (i < 2) == (j < 2) { 1.0 / (1 + i + j) as f64 } else { 0.0 });
-        let pattern = SymmetricPattern::closure(&phi, &[&block], &packing);
+        let Fixture { phi_m, packing, phi, block, pattern } = fixture();
         let l = [0.3, -1.2, 0.7, 2.0, -0.4];
         let v = crate::Vector::from_column_slice(&l);
         let want = v.dot(&(&block * &v));

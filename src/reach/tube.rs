@@ -216,19 +216,8 @@ pub struct PositionExternals {
 impl PositionExternals {
     /// Upper bound of the world support along position direction `l` (the least external one).
     pub fn support(&self, l: &Vector) -> f64 {
-        let np = self.packing.len();
-        let mut ll = [0.0; STACK_PRODUCTS];
-        let least = if np <= STACK_PRODUCTS {
-            self.packing.products_into(&mut ll[..np], l.as_slice());
-            self.least_form(&ll[..np])
-        } else {
-            let mut heap = vec![0.0; np];
-            self.packing.products_into(&mut heap, l.as_slice());
-            self.least_form(&heap)
-        };
-        // sqrt is increasing, so the least square root is the root of the least form.
-        let root = if least == f64::INFINITY { least } else { least.max(0.0).sqrt() };
-        l.dot(&self.centre) + root
+        let least = with_products(&self.packing, l.as_slice(), |ll| self.least_form(ll));
+        l.dot(&self.centre) + root_of_least(least)
     }
 
     /// `min_d l' X_d l` from the products `ll` of `l` (`+inf` for no shape).
@@ -240,8 +229,23 @@ impl PositionExternals {
     }
 }
 
-/// Packed sizes up to this (`n <= 10`) take [`least_half_width`]'s products on the stack.
+/// Packed sizes up to this (`n <= 10`) keep [`with_products`]' products on the stack.
 const STACK_PRODUCTS: usize = 55;
+
+/// `f` of the products of `l` ([`Packing::products_into`]), on the stack for small packings:
+/// the searches for separating directions take thousands of supports per certificate.
+fn with_products<T>(packing: &Packing, l: &[f64], f: impl FnOnce(&[f64]) -> T) -> T {
+    let np = packing.len();
+    if np <= STACK_PRODUCTS {
+        let mut stack = [0.0; STACK_PRODUCTS];
+        packing.products_into(&mut stack[..np], l);
+        f(&stack[..np])
+    } else {
+        let mut heap = vec![0.0; np];
+        packing.products_into(&mut heap, l);
+        f(&heap)
+    }
+}
 
 /// `min_d sqrt(l' X_d l)` over packed shapes, and the index `d` attaining it (`+inf` and 0 for
 /// none).
@@ -250,26 +254,26 @@ fn least_half_width<'a>(
     packing: &Packing,
     l: &[f64],
 ) -> (f64, usize) {
-    // The searches for separating directions call this thousands of times per certificate:
-    // small packings (positions, n <= 10) keep their products on the stack.
-    let (mut stack, mut heap) = ([0.0; STACK_PRODUCTS], Vec::new());
-    let ll = if packing.len() <= STACK_PRODUCTS {
-        &mut stack[..packing.len()]
-    } else {
-        heap.resize(packing.len(), 0.0);
-        heap.as_mut_slice()
-    };
-    packing.products_into(ll, l);
-    let (least, d) = shapes.map(|x| dot(x, ll)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
-        if q < best.0 {
-            (q, d)
-        } else {
-            best
-        }
+    let (least, d) = with_products(packing, l, |ll| {
+        shapes.map(|x| dot(x, ll)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
+            if q < best.0 {
+                (q, d)
+            } else {
+                best
+            }
+        })
     });
-    // sqrt is increasing, so the least square root is the root of the least form.
-    let root = if least == f64::INFINITY { least } else { least.max(0.0).sqrt() };
-    (root, d)
+    (root_of_least(least), d)
+}
+
+/// The least half-width from the least quadratic form (`+inf` for no shape): sqrt is
+/// increasing, so the least square root is the root of the least form.
+fn root_of_least(least: f64) -> f64 {
+    if least == f64::INFINITY {
+        least
+    } else {
+        least.max(0.0).sqrt()
+    }
 }
 
 /// Accessors take a direction index `d < direction_count`, a sample index
