@@ -13,11 +13,9 @@
 
 use serde::Serialize;
 
-use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{Mat, Vector};
-use crate::reach::outer_outline_2d;
 use crate::reach::projection::MAX_OUTLINE_POINTS;
+use crate::reach::{outline_of_shapes, outline_rays, Shape2};
 
 /// One aircraft's tube as flat arrays (the layout of [`crate::report::LAYOUT`]).
 #[derive(Debug, Clone, Copy)]
@@ -126,13 +124,36 @@ pub fn draw_tubes(
             packed: true,
         })
         .collect();
-    draw(&views, options)
+    // The engine's shapes are finite (`compute_tube` refuses a tube that is not), so only the
+    // centres are checked: scanning 10 MB of shapes per drawing cost more than the drawing.
+    draw_with(&views, options, ShapeCheck::CentresOnly)
 }
 
 /// Projects every tube onto `options.axes`.
 pub fn draw(tubes: &[TubeArrays<'_>], options: &DrawingOptions) -> Result<Vec<AircraftDrawing>> {
+    draw_with(tubes, options, ShapeCheck::All)
+}
+
+/// Which numbers of a tube [`draw_with`] checks for finiteness.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ShapeCheck {
+    /// Centres and shapes (arrays from outside).
+    All,
+    /// The centres only (tubes the engine computed).
+    CentresOnly,
+}
+
+fn draw_with(
+    tubes: &[TubeArrays<'_>],
+    options: &DrawingOptions,
+    check: ShapeCheck,
+) -> Result<Vec<AircraftDrawing>> {
     check_options(options)?;
-    tubes.iter().enumerate().map(|(i, t)| draw_one(t, options).map_err(|e| e.at(&format!("[{i}]")))).collect()
+    tubes
+        .iter()
+        .enumerate()
+        .map(|(i, t)| draw_one(t, options, check).map_err(|e| e.at(&format!("[{i}]"))))
+        .collect()
 }
 
 fn check_options(options: &DrawingOptions) -> Result<()> {
@@ -156,7 +177,7 @@ fn check_options(options: &DrawingOptions) -> Result<()> {
     Ok(())
 }
 
-fn sample_count(t: &TubeArrays<'_>) -> Result<usize> {
+fn sample_count(t: &TubeArrays<'_>, check: ShapeCheck) -> Result<usize> {
     let n = t.state_dim;
     if n == 0 || t.centers.len() % n != 0 {
         return Err(
@@ -177,14 +198,15 @@ fn sample_count(t: &TubeArrays<'_>) -> Result<usize> {
             .at(name));
         }
     }
-    if !t.centers.iter().chain(t.external).chain(t.internal).all(|v| v.is_finite()) {
+    let shapes_finite = || t.external.iter().chain(t.internal).all(|v| v.is_finite());
+    if !t.centers.iter().all(|v| v.is_finite()) || (check == ShapeCheck::All && !shapes_finite()) {
         return Err(Error::new(ErrorCode::NonFinite, "the tube holds a non-finite number"));
     }
     Ok(samples)
 }
 
-fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions) -> Result<AircraftDrawing> {
-    let samples = sample_count(t)?;
+fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> Result<AircraftDrawing> {
+    let samples = sample_count(t, check)?;
     let n = t.state_dim;
     if let Some(&bad) = options.axes.iter().find(|&&a| a >= n) {
         return Err(Error::new(
@@ -206,39 +228,69 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions) -> Result<AircraftDraw
         inner: vec![],
     };
     let positions = t.entry_positions();
+    let rays = outline_rays(options.points);
+    // Per sample one small shape per direction, in reused buffers: a drawing projects every
+    // direction's shapes at every sample (two aircraft, 30 directions, 201 samples: 24,000).
+    let (mut externals, mut internals) =
+        (Vec::with_capacity(t.direction_count), Vec::with_capacity(t.direction_count));
     for &k in &chosen {
-        let centre = Vector::from_column_slice(&t.centers[k * n..(k + 1) * n]);
-        let projected_centre = Vector::from_iterator(d, options.axes.iter().map(|&a| centre[a]));
+        let centre = &t.centers[k * n..(k + 1) * n];
+        let projected_centre: Vec<f64> = options.axes.iter().map(|&a| centre[a]).collect();
         // Projecting on coordinate axes keeps the centre's and the shape's entries on them.
-        let project = |values: &[f64], dir: usize| -> Result<Ellipsoid> {
+        let project = |values: &[f64], dir: usize| -> SmallShape {
             let offset = (dir * samples + k) * t.shape_len();
             let axes = &options.axes;
-            let shape = Mat::from_fn(d, d, |r, c| values[offset + positions[axes[c] * n + axes[r]]]);
-            Ok(Ellipsoid::from_parts_unchecked(projected_centre.clone(), shape))
+            let mut shape = [0.0; 9];
+            for c in 0..d {
+                for r in 0..d {
+                    shape[c * d + r] = values[offset + positions[axes[c] * n + axes[r]]];
+                }
+            }
+            shape
         };
-        let externals =
-            (0..t.direction_count).map(|dir| project(t.external, dir)).collect::<Result<Vec<_>>>()?;
-        let internals =
-            (0..t.direction_count).map(|dir| project(t.internal, dir)).collect::<Result<Vec<_>>>()?;
-        drawing.centers.extend(projected_centre.iter());
+        externals.clear();
+        externals.extend((0..t.direction_count).map(|dir| project(t.external, dir)));
+        internals.clear();
+        internals.extend((0..t.direction_count).map(|dir| project(t.internal, dir)));
+        drawing.centers.extend_from_slice(&projected_centre);
         if d == 2 {
-            for p in outer_outline_2d(&externals, options.points)? {
+            let shapes: Vec<Shape2> = externals.iter().map(|m| [m[0], m[1], m[2], m[3]]).collect();
+            for p in outline_of_shapes([projected_centre[0], projected_centre[1]], &shapes, &rays) {
                 drawing.outer.extend_from_slice(&p);
             }
         } else {
-            drawing.outer.extend_from_slice(extreme_by_volume(&externals, f64::lt).shape().as_slice());
+            drawing.outer.extend_from_slice(&extreme_by_volume(&externals, d, f64::lt)[..d * d]);
         }
-        drawing.inner.extend_from_slice(extreme_by_volume(&internals, f64::gt).shape().as_slice());
+        drawing.inner.extend_from_slice(&extreme_by_volume(&internals, d, f64::gt)[..d * d]);
     }
     Ok(drawing)
 }
 
-/// The ellipsoid whose `det` (volume squared, up to a constant) is best by `better`.
-fn extreme_by_volume(sets: &[Ellipsoid], better: fn(&f64, &f64) -> bool) -> &Ellipsoid {
+/// A projected `d x d` shape (`d <= 3`), column-major in the first `d * d` entries.
+type SmallShape = [f64; 9];
+
+/// `det` of a projected shape, by the closed forms nalgebra uses for `d <= 3` (so the choice is
+/// the one a `Mat` would make).
+fn small_determinant(m: &SmallShape, d: usize) -> f64 {
+    match d {
+        2 => m[0] * m[3] - m[1] * m[2],
+        _ => {
+            let (m11, m21, m31, m12, m22, m32, m13, m23, m33) =
+                (m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]);
+            let minor_m12_m23 = m22 * m33 - m32 * m23;
+            let minor_m11_m23 = m21 * m33 - m31 * m23;
+            let minor_m11_m22 = m21 * m32 - m31 * m22;
+            m11 * minor_m12_m23 - m12 * minor_m11_m23 + m13 * minor_m11_m22
+        }
+    }
+}
+
+/// The shape whose `det` (volume squared, up to a constant) is best by `better`.
+fn extreme_by_volume(sets: &[SmallShape], d: usize, better: fn(&f64, &f64) -> bool) -> &SmallShape {
     let mut best = &sets[0];
-    let mut best_det = sets[0].shape().determinant();
+    let mut best_det = small_determinant(&sets[0], d);
     for e in &sets[1..] {
-        let det = e.shape().determinant();
+        let det = small_determinant(e, d);
         if better(&det, &best_det) {
             (best, best_det) = (e, det);
         }
@@ -316,5 +368,14 @@ mod tests {
         short.external = &short.external[..10];
         let e = draw(&[short], &DrawingOptions { axes: vec![0, 1], points: 10, stride: 1 }).unwrap_err();
         assert_eq!((e.code, e.path.as_str()), (ErrorCode::DimensionMismatch, "[0].external"));
+        // Arrays from outside are checked shape by shape (the engine's own tubes are finite).
+        let mut internal = r.aircraft[1].internal.clone();
+        let last = internal.len() - 1;
+        internal[last] = f64::NAN;
+        let mut with_nan = tubes[1];
+        with_nan.internal = &internal;
+        let e = draw(&[tubes[0], with_nan], &DrawingOptions { axes: vec![0, 1], points: 10, stride: 1 })
+            .unwrap_err();
+        assert_eq!((e.code, e.path.as_str()), (ErrorCode::NonFinite, "[1]"));
     }
 }

@@ -15,7 +15,9 @@ pub mod tube;
 
 pub use directions::default_directions;
 pub use grid::TimeGrid;
-pub use projection::{outer_outline_2d, project_sample, ProjectedSample};
+pub use projection::{
+    outer_outline_2d, outline_of_shapes, outline_rays, project_sample, ProjectedSample, Shape2,
+};
 pub use propagator::Propagator;
 pub use support::{ExactSupport, SupportEstimate};
 pub use tube::{compute_outer_tube, compute_tube, PositionExternals, ReachTube};

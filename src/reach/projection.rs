@@ -8,7 +8,7 @@
 use super::ReachTube;
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{Mat, Vector};
+use crate::linalg::Vector;
 
 /// Most boundary points of one outline.
 pub const MAX_OUTLINE_POINTS: usize = 100_000;
@@ -74,39 +74,84 @@ pub fn outer_outline_2d(ellipses: &[Ellipsoid], points: usize) -> Result<Vec<[f6
             "the outline needs 2-D ellipses with one common centre",
         ));
     }
-    Ok((0..points)
-        .map(|i| {
-            let theta = std::f64::consts::TAU * i as f64 / points as f64;
-            let u = Vector::from_vec(vec![theta.cos(), theta.sin()]);
-            let r = ellipses.iter().map(|e| radial_extent(e.shape(), &u)).fold(f64::INFINITY, f64::min);
-            [c[0] + r * u[0], c[1] + r * u[1]]
+    let shapes: Vec<Shape2> = ellipses
+        .iter()
+        .map(|e| {
+            let m = e.shape();
+            [m[(0, 0)], m[(1, 0)], m[(0, 1)], m[(1, 1)]]
         })
-        .collect())
+        .collect();
+    Ok(outline_of_shapes([c[0], c[1]], &shapes, &outline_rays(points)))
 }
 
-/// Largest `t` with `t u` in `E(0, M)` for a 2x2 PSD `M` and unit `u`: `sqrt(det M / u' adj(M) u)`
-/// when `M` is regular; along the segment (rank one) `sqrt(u' M u)`, elsewhere 0.
-fn radial_extent(m: &Mat, u: &Vector) -> f64 {
-    let (a, b, d) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
-    let det = a * d - b * b;
-    let scale = (a + d).max(0.0);
-    if det > 1e-14 * scale * scale {
-        let adj = d * u[0] * u[0] - 2.0 * b * u[0] * u[1] + a * u[1] * u[1];
-        return (det / adj).sqrt();
+/// A centred 2x2 shape, column-major: `[m00, m10, m01, m11]`.
+pub type Shape2 = [f64; 4];
+
+/// The unit directions of an outline's `points` rays, counter-clockwise from angle 0 (the same
+/// for every sample of a drawing).
+pub fn outline_rays(points: usize) -> Vec<[f64; 2]> {
+    (0..points)
+        .map(|i| {
+            let theta = std::f64::consts::TAU * i as f64 / points as f64;
+            [theta.cos(), theta.sin()]
+        })
+        .collect()
+}
+
+/// The boundary of the intersection of the ellipses `E(centre, M)`, `M` in `shapes`, along
+/// each of `rays`: the least radial extent ([`outer_outline_2d`] without its checks).
+pub fn outline_of_shapes(centre: [f64; 2], shapes: &[Shape2], rays: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let radial: Vec<Radial> = shapes.iter().map(Radial::new).collect();
+    rays.iter()
+        .map(|&u| {
+            let r = radial.iter().map(|m| m.extent(u)).fold(f64::INFINITY, f64::min);
+            [centre[0] + r * u[0], centre[1] + r * u[1]]
+        })
+        .collect()
+}
+
+/// A 2x2 PSD shape `M` prepared for [`Radial::extent`] along many rays (its determinant and
+/// rank test once, not per ray).
+struct Radial {
+    a: f64,
+    b: f64,
+    d: f64,
+    det: f64,
+    scale: f64,
+    regular: bool,
+}
+
+impl Radial {
+    fn new(m: &Shape2) -> Self {
+        let (a, b, d) = (m[0], 0.5 * (m[2] + m[1]), m[3]);
+        let det = a * d - b * b;
+        let scale = (a + d).max(0.0);
+        Radial { a, b, d, det, scale, regular: det > 1e-14 * scale * scale }
     }
-    // Rank at most one: the segment spanned by the column of largest norm.
-    let quad = a * u[0] * u[0] + 2.0 * b * u[0] * u[1] + d * u[1] * u[1];
-    let along = quad.max(0.0) / scale.max(f64::MIN_POSITIVE);
-    if along >= 1.0 - 1e-9 {
-        quad.max(0.0).sqrt()
-    } else {
-        0.0
+
+    /// Largest `t` with `t u` in `E(0, M)` for unit `u`: `sqrt(det M / u' adj(M) u)` when `M` is
+    /// regular; along the segment (rank one) `sqrt(u' M u)`, elsewhere 0.
+    fn extent(&self, u: [f64; 2]) -> f64 {
+        let Radial { a, b, d, det, scale, regular } = *self;
+        if regular {
+            let adj = d * u[0] * u[0] - 2.0 * b * u[0] * u[1] + a * u[1] * u[1];
+            return (det / adj).sqrt();
+        }
+        // Rank at most one: the segment spanned by the column of largest norm.
+        let quad = a * u[0] * u[0] + 2.0 * b * u[0] * u[1] + d * u[1] * u[1];
+        let along = quad.max(0.0) / scale.max(f64::MIN_POSITIVE);
+        if along >= 1.0 - 1e-9 {
+            quad.max(0.0).sqrt()
+        } else {
+            0.0
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::Mat;
 
     fn ellipse(a: f64, b: f64, d: f64) -> Ellipsoid {
         Ellipsoid::new(Vector::from_vec(vec![1.0, -2.0]), Mat::from_row_slice(2, 2, &[a, b, b, d])).unwrap()
