@@ -207,11 +207,15 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
 }
 
 /// `min` over groups and lanes of `sum_e x_e ll_e`, for shapes stored [`LANES`] to a group,
-/// entry-major (`groups[g * ll.len() + e][t]`, `ll` not empty): the least quadratic form of
+/// entry-major (`groups[g * ll.len() + e][t]`): the least quadratic form of
 /// many shapes along one direction, eight shapes per multiply-add. Each shape's sum keeps its
-/// order (the bits of a [`dot`]); `+inf` for no group.
+/// order (the bits of a [`dot`]); `+inf` for no group (and for an empty `ll`, where the
+/// groups cannot say how many shapes there are: callers handle `0 x 0` shapes themselves).
 pub fn least_lane_form(groups: &[Lane], ll: &[f64]) -> f64 {
     let mut least = f64::INFINITY;
+    if ll.is_empty() {
+        return least;
+    }
     for group in groups.chunks_exact(ll.len()) {
         let mut q = ZERO;
         for (x, &p) in group.iter().zip(ll) {

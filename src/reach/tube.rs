@@ -211,6 +211,8 @@ pub struct PositionExternals {
     centre: Vector,
     /// `[group][packed entry][lane]`; a last, partial group repeats its first direction.
     groups: Vec<[f64; LANES]>,
+    /// Number of directions (the groups alone do not say it when the blocks are `0 x 0`).
+    directions: usize,
 }
 
 impl PositionExternals {
@@ -223,7 +225,8 @@ impl PositionExternals {
     /// `min_d l' X_d l` from the products `ll` of `l` (`+inf` for no shape).
     fn least_form(&self, ll: &[f64]) -> f64 {
         if ll.is_empty() {
-            return if self.groups.is_empty() { f64::INFINITY } else { 0.0 };
+            // `0 x 0` blocks: every form is 0, if there is a shape at all.
+            return if self.directions == 0 { f64::INFINITY } else { 0.0 };
         }
         least_lane_form(&self.groups, ll)
     }
@@ -385,7 +388,7 @@ impl ReachTube {
             let shapes: [&[f64]; LANES] = std::array::from_fn(|t| self.external_packed(direction(t), k));
             groups.extend(at.iter().map(|&e| std::array::from_fn(|t| shapes[t][e])));
         }
-        PositionExternals { packing: block, centre, groups }
+        PositionExternals { packing: block, centre, groups, directions: self.direction_count }
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.
