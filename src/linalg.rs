@@ -58,6 +58,23 @@ pub fn sym_eigen(m: &Mat) -> Result<SymmetricEigen<f64, nalgebra::Dyn>> {
         .ok_or_else(|| Error::new(ErrorCode::Numerical, "symmetric eigen-decomposition did not converge"))
 }
 
+/// The indices of `keys` in increasing order (decreasing if `descending`), ties in index
+/// order (a stable sort by `f64::total_cmp`). Every sort in the engine goes through this one
+/// instantiation: each other element type or comparator would add kilobytes of sorting code
+/// to the wasm module.
+pub fn stable_order(keys: &[f64], descending: bool) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..keys.len()).collect();
+    order.sort_by(|&a, &b| {
+        let ordering = keys[a].total_cmp(&keys[b]);
+        if descending {
+            ordering.reverse()
+        } else {
+            ordering
+        }
+    });
+    order
+}
+
 /// Checks that `m` is a valid shape matrix (square, finite, symmetric and positive semidefinite
 /// within tolerance) and returns its symmetrised copy. Singular matrices are valid.
 pub fn validated_shape(m: &Mat) -> Result<Mat> {
@@ -188,6 +205,14 @@ fn rotate_columns(m: &mut Mat, i: usize, j: usize, c: f64, s: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stable_order_sorts_by_key_and_keeps_ties_in_index_order() {
+        let keys = [2.0, -1.0, 2.0, 0.5, -1.0];
+        assert_eq!(stable_order(&keys, false), vec![1, 4, 3, 0, 2]);
+        assert_eq!(stable_order(&keys, true), vec![0, 2, 3, 1, 4]);
+        assert!(stable_order(&[], true).is_empty());
+    }
 
     #[test]
     fn the_jacobi_pseudo_inverse_matches_nalgebra() {

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::dynamics::LinearizedModel;
 use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
-use crate::linalg::{Mat, Vector};
+use crate::linalg::{stable_order, Mat, Vector};
 use crate::reach::directions::search_unit_direction;
 use crate::reach::{compute_tube, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
@@ -281,14 +281,13 @@ impl AtSample<'_> {
     /// along `l_pos` first.
     fn inner_candidates(&self, l_pos: &Vector) -> Result<Vec<Ellipsoid>> {
         let l = self.embed(l_pos);
-        let mut order: Vec<(f64, usize)> = (0..self.tube.direction_count)
-            .map(|d| (self.tube.internal_half_width(d, self.sample, &l), d))
+        let widths: Vec<f64> = (0..self.tube.direction_count)
+            .map(|d| self.tube.internal_half_width(d, self.sample, &l))
             .collect();
-        order.sort_by(|x, y| y.0.total_cmp(&x.0));
-        order
-            .iter()
+        stable_order(&widths, true)
+            .into_iter()
             .take(INNER_CANDIDATES)
-            .map(|&(_, d)| {
+            .map(|d| {
                 let e = self.tube.internal_ellipsoid(d, self.sample);
                 Ellipsoid::from_parts_unchecked(e.center() + &self.trim, e.shape().clone())
                     .project(&self.aircraft.model.position_axes)

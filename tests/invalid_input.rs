@@ -707,9 +707,8 @@ fn malformed_json_is_malformed_json() {
     run_cases(&malformed_json_cases());
 }
 
-/// When JSON ends where a top-level key is expected, `serde_path_to_error` reports the unknown
-/// segment as `?`; `parse_scenario` maps only `.` to the empty path, so the error path is `?`,
-/// which names no field.
+/// When JSON ends where a top-level key is expected, no field is being read: the path is empty
+/// (not a placeholder such as `?`).
 #[test]
 fn truncated_top_level_object_has_an_empty_path() {
     run_cases(&[

@@ -6,6 +6,7 @@
 //! input units; a set's `center` defaults to the model's trim (`x*(0)`, `u*`).
 
 mod build;
+mod json_path;
 mod parse;
 
 pub use build::{prepare, PreparedAircraft, PreparedScenario};
@@ -217,7 +218,9 @@ pub struct DisturbanceSpec {
 }
 
 /// A matrix: a list of rows, or a diagonal.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+// Read by `parse::MatrixVisitor`, not serde's untagged enum, which buffers the value and so
+// reports its errors without their place.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum MatrixSpec {
     /// Rows of equal length.

@@ -1,7 +1,13 @@
 //! JSON text to [`Scenario`], with errors that carry the path of the offending field, and the
 //! JSON Schema of the format.
 
-use super::Scenario;
+use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
+use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::Deserialize;
+use serde_json::error::Category;
+
+use super::json_path::{offset_of, path_at, Subject};
+use super::{MatrixSpec, Scenario};
 use crate::error::{Error, ErrorCode, Result};
 use crate::limits;
 
@@ -21,14 +27,15 @@ pub fn parse_scenario(text: &str) -> Result<Scenario> {
 /// Parses any JSON value type, with the same error codes and field paths as scenarios.
 pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
     let mut de = serde_json::Deserializer::from_str(text);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = match e.path().to_string() {
-            // serde_path_to_error writes "." for the root and "?" where a syntax error left no path.
-            p if p == "." || p == "?" => String::new(),
-            p => p,
+    let value = T::deserialize(&mut de).map_err(|e| {
+        let mut err = from_json_error(&e);
+        let subject = match e.classify() {
+            Category::Data if err.message.starts_with("missing field") => Subject::MissingField,
+            Category::Data => Subject::Value,
+            _ => Subject::Syntax,
         };
-        let mut err = from_json_error(e.inner());
-        err.path = path;
+        err.path =
+            offset_of(text, e.line(), e.column()).map_or_else(String::new, |at| path_at(text, at, subject));
         err
     })?;
     de.end().map_err(|e| from_json_error(&e))?;
@@ -36,20 +43,49 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
 }
 
 fn from_json_error(e: &serde_json::Error) -> Error {
-    use serde_json::error::Category;
     let message = e.to_string();
     let code = match e.classify() {
         Category::Data => ErrorCode::InvalidField,
         _ if message.contains("number out of range") => ErrorCode::NonFinite,
         _ => ErrorCode::MalformedJson,
     };
-    let hint = if message.contains("untagged enum MatrixSpec") {
-        "expected a matrix: a list of rows of numbers, or {\"diagonal\": [numbers]}".to_string()
-    } else {
-        message
-    };
-    Error::new(code, hint)
+    Error::new(code, message)
 }
+
+impl<'de> Deserialize<'de> for MatrixSpec {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        deserializer.deserialize_any(MatrixVisitor)
+    }
+}
+
+/// Reads a [`MatrixSpec`] from either of its forms, so that an error inside it keeps its place.
+pub(super) struct MatrixVisitor;
+
+/// `{"diagonal": [...]}`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Diagonal {
+    diagonal: Vec<f64>,
+}
+
+impl<'de> Visitor<'de> for MatrixVisitor {
+    type Value = MatrixSpec;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(MATRIX_HINT)
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<MatrixSpec, A::Error> {
+        Vec::deserialize(SeqAccessDeserializer::new(seq)).map(MatrixSpec::Rows)
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<MatrixSpec, A::Error> {
+        let Diagonal { diagonal } = Diagonal::deserialize(MapAccessDeserializer::new(map))?;
+        Ok(MatrixSpec::Diagonal { diagonal })
+    }
+}
+
+const MATRIX_HINT: &str = "a matrix: a list of rows of numbers, or {\"diagonal\": [numbers]}";
 
 /// The JSON Schema of the scenario format, generated from the types (pretty-printed).
 pub fn schema_json() -> String {

@@ -13,6 +13,7 @@ use clarabel::solver::{
 use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
+use crate::linalg::stable_order;
 
 /// Iteration limit of every conic solve (a resource limit: the programs here converge in
 /// 10–40 iterations).
@@ -263,9 +264,10 @@ impl ConicProgram {
             }
         }
         let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
-        for mut column in columns {
-            column.sort_by_key(|&(r, _)| r);
-            for (r, c) in merge_duplicates(column) {
+        for column in columns {
+            let rows: Vec<f64> = column.iter().map(|&(r, _)| r as f64).collect();
+            let sorted = stable_order(&rows, false).into_iter().map(|i| column[i]).collect();
+            for (r, c) in merge_duplicates(sorted) {
                 rowval.push(r);
                 nzval.push(c);
             }

@@ -12,7 +12,7 @@
 use crate::dynamics::discretize::discretize;
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{psd_sqrt, sqrt_quad_form, sym_eigen, Mat, Vector};
+use crate::linalg::{psd_sqrt, sqrt_quad_form, stable_order, sym_eigen, Mat, Vector};
 use crate::reach::{ExactSupport, ReachProblem};
 
 /// Relative tolerance of the quadrature of `int |g|`.
@@ -194,8 +194,7 @@ fn step_gram_roots(a: &Mat, c: &Mat, l: &Vector, h: f64, steps: usize) -> Result
 fn clean_factor(g: &Mat) -> Result<(Mat, f64)> {
     let eig = sym_eigen(g)?;
     let largest = eig.eigenvalues.iter().fold(0.0_f64, |a, &x| a.max(x));
-    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let order = stable_order(eig.eigenvalues.as_slice(), true);
     let mut factor = Mat::zeros(g.nrows(), g.ncols());
     let mut dropped_eigen = 0.0;
     let mut column = 0;

@@ -290,9 +290,14 @@ impl StageProblem {
     }
 }
 
+/// `|m|_2`, the square root of the largest eigenvalue of `m' m` (a full SVD would add its own
+/// kilobytes to the wasm module for one number); the Frobenius norm, an upper bound, should the
+/// eigen-decomposition fail.
 fn spectral_norm(m: &Mat) -> f64 {
-    // The singular values bound the norm of any matrix, symmetric or not.
-    m.singular_values().iter().fold(0.0, |acc: f64, &e| acc.max(e))
+    match sym_eigen(&(m.transpose() * m)) {
+        Ok(eig) => eig.eigenvalues.iter().fold(0.0_f64, |acc, &e| acc.max(e)).sqrt(),
+        Err(_) => m.norm(),
+    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! stable, and at least as accurate (it attains high relative accuracy on well-behaved
 //! graded matrices); the matrices Clarabel decomposes are the blocks of its PSD cones.
 
-use super::{covers, max_abs, size_i32, u, upper_flag};
+use super::{covers, insertion_order, max_abs, size_i32, u, upper_flag};
 use crate::real::Real;
 
 /// Maximal number of Jacobi sweeps before reporting non-convergence (quadratic convergence
@@ -157,8 +157,7 @@ pub(crate) fn syevr<T: Real>(
         return size_i32(unconverged);
     }
     // Sort ascending.
-    let mut order: Vec<usize> = (0..nn).collect();
-    order.sort_by(|&p, &q| s[p + p * nn].partial_cmp(&s[q + q * nn]).unwrap_or(core::cmp::Ordering::Equal));
+    let order = insertion_order(nn, |p, q| s[p + p * nn] > s[q + q * nn]);
     let lambda: Vec<T> = order.iter().map(|&k| s[k + k * nn] / sigma).collect();
     let selected: Vec<usize> = match rng {
         Range::All => (0..nn).collect(),

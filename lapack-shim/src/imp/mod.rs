@@ -23,6 +23,22 @@ pub(crate) fn upper_flag(c: u8) -> Option<bool> {
     }
 }
 
+/// `0..n` ordered so that no index follows one it is `after`, ties in index order (what a
+/// stable sort gives for a consistent comparator). An insertion sort: its `O(n^2)` compares are
+/// small beside the `O(n^3)` decompositions it orders, and it is a fraction of the code of the
+/// standard library's sort, which every comparator instantiates anew in the wasm module.
+pub(crate) fn insertion_order(n: usize, after: impl Fn(usize, usize) -> bool) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && after(order[j - 1], order[j]) {
+            order.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    order
+}
+
 /// Converts a dimension already checked to be non-negative.
 pub(crate) fn u(x: i32) -> usize {
     usize::try_from(x).unwrap_or(0)
@@ -82,4 +98,18 @@ pub(crate) fn max_abs<T: Real>(x: &[T]) -> Option<T> {
         }
     }
     Some(m)
+}
+
+#[cfg(test)]
+mod order_tests {
+    use super::insertion_order;
+
+    #[test]
+    fn insertion_order_is_a_stable_sort() {
+        let keys = [3.0_f64, 1.0, 3.0, 2.0, 1.0, 0.0];
+        let mut expected: Vec<usize> = (0..keys.len()).collect();
+        expected.sort_by(|&p, &q| keys[p].total_cmp(&keys[q]));
+        assert_eq!(insertion_order(keys.len(), |p, q| keys[p] > keys[q]), expected);
+        assert!(insertion_order(0, |_, _| true).is_empty());
+    }
 }

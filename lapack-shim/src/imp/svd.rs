@@ -7,7 +7,7 @@
 //! the extra columns of a full `U`) are completed to an orthonormal basis by twice-applied
 //! Gram-Schmidt on well-chosen unit vectors.
 
-use super::{covers, dot, gather, max_abs, scatter, size_i32, u};
+use super::{covers, dot, gather, insertion_order, max_abs, scatter, size_i32, u};
 use crate::real::Real;
 
 /// Maximal number of sweeps before reporting non-convergence.
@@ -105,8 +105,8 @@ fn jacobi_tall<T: Real>(mut w: Vec<T>, r: usize, c: usize, full: bool) -> Result
     }
     // Column norms, computed with an extra scaling pass so tiny columns keep their digits.
     let norms: Vec<T> = (0..c).map(|j| nrm2(&w[j * r..(j + 1) * r])).collect();
-    let mut order: Vec<usize> = (0..c).collect();
-    order.sort_by(|&p, &q| norms[q].partial_cmp(&norms[p]).unwrap_or(core::cmp::Ordering::Equal));
+    // Largest norm first.
+    let order = insertion_order(c, |p, q| norms[q] > norms[p]);
     let qcols = if full { r } else { c };
     let mut qm = vec![T::ZERO; r * qcols];
     let mut valid = vec![false; qcols];
