@@ -333,6 +333,17 @@ impl ReachTube {
         self.external_packed(d, k)[self.propagator.kernel.packing.diagonal[i]]
     }
 
+    /// Every external shape's diagonal, `[direction][sample][i]`: [`Self::external_variance`]
+    /// for all `(d, k, i)`, read in storage order.
+    pub fn external_diagonals(&self) -> Vec<f64> {
+        let packing = &self.propagator.kernel.packing;
+        let mut out = Vec::with_capacity(self.direction_count * self.sample_count() * self.n);
+        for shape in self.external.chunks_exact(packing.len().max(1)) {
+            out.extend(packing.diagonal.iter().map(|&e| shape[e]));
+        }
+        out
+    }
+
     /// The good-curve direction `l_k` of direction `d` (unit).
     pub fn direction(&self, d: usize, k: usize) -> Vector {
         let o = (d * self.sample_count() + k) * self.n;

@@ -452,11 +452,14 @@ fn build_directions(spec: &DirectionSpec, n: usize) -> Result<Vec<Vector>> {
 /// normalised after every sample step so that no growth of `e^{A' T}` can overflow.
 fn directions_at_start(at_end: Vec<Vector>, a: &Mat, grid: &TimeGrid) -> Result<Vec<Vector>> {
     let step_transpose = expm(a, grid.sample_step())?.transpose();
+    let mut next = Vector::zeros(a.nrows());
     at_end
         .into_iter()
         .map(|mut l| {
+            // One buffer for all the steps: an allocation per step was most of this loop.
             for _ in 0..grid.samples {
-                l = &step_transpose * l;
+                step_transpose.mul_to(&l, &mut next);
+                std::mem::swap(&mut l, &mut next);
                 let norm = l.norm();
                 if !(norm.is_finite() && norm > 0.0) {
                     return Err(Error::new(

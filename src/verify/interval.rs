@@ -179,12 +179,8 @@ fn tail(x: f64, order: usize) -> f64 {
 /// passes below read these instead of the shapes (a quadrotor tube's shapes are 2.6 MB, their
 /// diagonals a twentieth of that).
 fn external_variances(tube: &ReachTube) -> Vec<f64> {
-    let mut out = Vec::with_capacity(tube.direction_count * tube.sample_count() * tube.n);
-    for d in 0..tube.direction_count {
-        for k in 0..tube.sample_count() {
-            out.extend((0..tube.n).map(|i| tube.external_variance(d, k, i).max(0.0)));
-        }
-    }
+    let mut out = tube.external_diagonals();
+    out.iter_mut().for_each(|v| *v = v.max(0.0));
     out
 }
 
