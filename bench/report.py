@@ -305,8 +305,10 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
 - wasm: the module is built for size (opt-level "s", the kernels crate at 3) and with
   `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
   into `Float64Array`s (19 MB): about a quarter of the call; the kernels about a third.
-- The page: the edit-to-redraw time is the worker's `reach` with certificate and drawings in the
-  module (`tubes: false`, no shape crosses into JS); transfer and drawing take under 10 ms.
+- The page: the edit-to-redraw time is two web workers at once, one running `reach` with the
+  drawings in the module (`tubes: false`, no shape crosses into JS), the other `certify` (outer
+  tubes and the certificate); then transfer and drawing (about 10 ms). Timed after 5 untimed
+  edits: V8 moves the module's hot functions to its optimising compiler during the first calls.
 - Certificate: for the samples the externals alone do not prove, the rigorous per-step bound
   (`O(k)` per direction at sample `k`) and the random search for a separating direction.
 - Synthesis: `solve` runs rounds of Part I + Part II, the final tubes (outer only) and their

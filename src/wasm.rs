@@ -15,7 +15,7 @@ use crate::error::{Error, ErrorCode};
 use crate::reach::ReachTube;
 use crate::report::{aircraft_reach, report_of, AircraftReach};
 use crate::scenario::{parse_json, parse_scenario, prepare, PreparedAircraft, PreparedScenario, Scenario};
-use crate::solve::{certify, compute_tubes, solve as solve_core};
+use crate::solve::{certify, compute_outer_tubes, compute_tubes, solve as solve_core, Certificate};
 
 #[wasm_bindgen(typescript_custom_section)]
 const TYPES: &'static str = include_str!("wasm_types.d.ts");
@@ -235,14 +235,35 @@ fn reach_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     set(&js, "aircraft", &aircraft)?;
     if options.certificate {
         let certificate = certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?;
-        let value = to_js(&certificate)?;
-        certificate_arrays_to_js(&value, &certificate.pairs)?;
-        set(&js, "certificate", &value)?;
+        set(&js, "certificate", &certificate_to_js(&certificate)?)?;
     }
     if !options.draw.is_empty() {
         set(&js, "drawings", &drawings_js(&prepared.aircraft, &tubes, &report.times, &options.draw)?)?;
     }
     Ok(js)
+}
+
+/// The certificate of the scenario's original control sets (`Certificate`): the same as
+/// `reach(scenario, { certificate: true }).certificate`, from the outer tubes only, which are
+/// about half the work of `reach`'s. A page can run it in a second worker beside `reach`
+/// without the certificate.
+#[wasm_bindgen(js_name = "certify", unchecked_return_type = "Certificate")]
+pub fn certify_scenario(
+    #[wasm_bindgen(unchecked_param_type = "Scenario | string")] scenario: JsValue,
+) -> Result<JsValue, JsValue> {
+    certify_js(scenario).map_err(into_error)
+}
+
+fn certify_js(scenario: JsValue) -> Result<JsValue, Error> {
+    let prepared = prepared_from(scenario)?;
+    let tubes = compute_outer_tubes(&prepared, &prepared.aircraft)?;
+    certificate_to_js(&certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?)
+}
+
+fn certificate_to_js(certificate: &Certificate) -> Result<JsValue, Error> {
+    let value = to_js(certificate)?;
+    certificate_arrays_to_js(&value, &certificate.pairs)?;
+    Ok(value)
 }
 
 /// The whole synthesis pipeline (`SolveResult`). With `options.tubes`, the result also holds the

@@ -1,5 +1,5 @@
 // The page: keeps the scenario JSON (the one source of truth; the controls edit it), asks the
-// worker for tubes ("reach") or a synthesis ("solve"), and draws the chosen view. No engine logic
+// workers for tubes ("reach") or a synthesis ("solve"), and draws the chosen view. No engine logic
 // here: the sets come from the package's project(), the certificate from the engine.
 import { drawPlane, draw3d, drawControlSets } from "./render.js";
 import { SvgContext } from "./svg.js";
@@ -26,17 +26,30 @@ const state = {
 const api = { computations: 0, timings: [], state };
 window.__reachguard = api;
 
-// ---- The worker: one computation at a time; while it runs, only the newest request waits.
+// ---- The workers: one computation at a time; while it runs, only the newest request waits.
+// An edit of the original tubes ("reach") is split in two: the tubes and their drawings in the
+// first worker, the certificate (which needs only the outer tubes) in the second, at the same
+// time on another core; the reply is drawn once both are in.
 
-const worker = new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+const newWorker = () => new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+const worker = newWorker();
+const verifier = newWorker();
 let lastId = 0;
 let busy = false;
 let queued = null;
+let parts = null; // the replies to the running computation: { id, split, main, certificate }
 const exports = new Map(); // id -> resolve, for downloads
 
 function post(message) {
   busy = true;
-  worker.postMessage(message);
+  const split = message.kind === "reach";
+  parts = { id: message.id, split, main: null, certificate: null };
+  if (split) {
+    worker.postMessage({ ...message, certificate: false });
+    verifier.postMessage({ id: message.id, kind: "certify", scenario: message.scenario });
+  } else {
+    worker.postMessage(message);
+  }
 }
 
 function send(message) {
@@ -63,6 +76,31 @@ function exportResult() {
   });
 }
 
+/** The reply of a split computation: the first worker's, with the second's certificate. */
+function joined({ main, certificate }) {
+  if (!main.ok) return main;
+  if (!certificate.ok) return certificate;
+  const reply = main.reply;
+  reply.before.certificate = certificate.reply.certificate;
+  reply.computeMs = Math.max(reply.computeMs, certificate.reply.computeMs);
+  return main;
+}
+
+function arrived(data, part) {
+  if (!parts || data.id !== parts.id) return;
+  parts[part] = data;
+  if (!parts.main || (parts.split && !parts.certificate)) return;
+  const reply = parts.split ? joined(parts) : parts.main;
+  parts = null;
+  busy = false;
+  const newer = queued;
+  queued = null;
+  if (newer) post(newer);
+  // A reply overtaken by a newer request is still drawn (a drag shows progress), but the page
+  // stays "computing" until the newest one is in.
+  received(reply, !newer);
+}
+
 worker.onmessage = ({ data }) => {
   if (exports.has(data.id)) {
     const { resolve, reject } = exports.get(data.id);
@@ -70,14 +108,9 @@ worker.onmessage = ({ data }) => {
     data.ok ? resolve(data.reply.text) : reject(new Error(data.error.message));
     return;
   }
-  busy = false;
-  const newer = queued;
-  queued = null;
-  if (newer) post(newer);
-  // A reply overtaken by a newer request is still drawn (a drag shows progress), but the page
-  // stays "computing" until the newest one is in.
-  received(data, !newer);
+  arrived(data, "main");
 };
+verifier.onmessage = ({ data }) => arrived(data, "certificate");
 
 function received(data, final) {
   if (final) api.computations += 1;

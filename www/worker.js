@@ -1,5 +1,7 @@
 // Runs the engine off the main thread, so the page never freezes. Requests (all carry an `id`):
 //   { kind: "reach" | "solve", scenario, views }  compute, with the projections for the views
+//     (reach with `certificate: false` leaves the certificate to a "certify" request elsewhere)
+//   { kind: "certify", scenario }                 the certificate of the original sets alone
 //   { kind: "project", views }                    the last computation for other views
 //   { kind: "export" }                            the last result as JSON text (typed arrays as lists)
 // Replies: { id, ok: true, reply } with typed arrays transferred, or { id, ok: false, error }.
@@ -7,7 +9,7 @@
 // three position axes; models with two position axes draw time as the third axis from "plane").
 // Reach, the view edits make, asks the module for the drawings only (`tubes: false`, `draw`),
 // so no shape matrix crosses into JS; solve keeps its tubes for re-projection and export.
-import init, { reach, solve, project } from "../pkg/reachguard.js";
+import init, { reach, solve, project, certify } from "../pkg/reachguard.js";
 
 const ready = init();
 const POINTS = 72; // outline points per sample
@@ -65,8 +67,8 @@ function summary(kind, result, meta, drawings) {
   return reply;
 }
 
-function computeReach(scenario, views) {
-  const result = reach(scenario, { certificate: true, tubes: false, draw: draws(views, scenario) });
+function computeReach(scenario, views, certificate = true) {
+  const result = reach(scenario, { certificate, tubes: false, draw: draws(views, scenario) });
   return summary("reach", result, result.aircraft, { initial: result.drawings, final: null });
 }
 
@@ -101,14 +103,15 @@ function exportText() {
   return JSON.stringify({ kind: current.kind, scenario: JSON.parse(current.scenario), result: plain }, lists);
 }
 
-function handle({ kind, scenario, views = ["plane"] }) {
+function handle({ kind, scenario, views = ["plane"], certificate = true }) {
   if (kind === "export") return { kind, text: exportText() };
+  if (kind === "certify") return { kind, certificate: certify(scenario) };
   if (kind === "project") {
     if (!current) throw Object.assign(new Error("nothing computed yet"), { code: "invalid_field", path: "" });
     return current.kind === "solve" ? reprojectSolve(views) : computeReach(current.scenario, views);
   }
   // The last computation is remembered only once it succeeded.
-  const [reply, result] = kind === "reach" ? [computeReach(scenario, views), null] : computeSolve(scenario, views);
+  const [reply, result] = kind === "reach" ? [computeReach(scenario, views, certificate), null] : computeSolve(scenario, views);
   current = { kind, scenario, result };
   return reply;
 }
@@ -121,7 +124,7 @@ self.onmessage = async ({ data }) => {
     const reply = handle(data);
     reply.computeMs = performance.now() - start;
     // Drawings are made fresh for every reply, so their buffers can move to the page.
-    self.postMessage({ id, ok: true, reply }, data.kind === "export" ? [] : transferables(reply));
+    self.postMessage({ id, ok: true, reply }, data.kind === "export" || data.kind === "certify" ? [] : transferables(reply));
   } catch (e) {
     self.postMessage({ id, ok: false, error: { code: e.code ?? "internal", message: e.message ?? String(e), path: e.path ?? "" } });
   }

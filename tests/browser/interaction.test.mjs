@@ -6,10 +6,11 @@ import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
 import { readFile } from "node:fs/promises";
 import { join } from "node:path";
+import { pathToFileURL } from "node:url";
 import {
   COLOURS, SOLVE_TIMEOUT, EDIT_TIMEOUT, TEST_TIMEOUT, artifacts, setUp, shutDown, openPage, waitLoaded,
   afterComputation, assertReady, assertNoProblems, readPlot, assertPlotShowsBothAircraft, screenshot,
-  assertCertified, assertNotCertified, scenarioText,
+  assertCertified, assertNotCertified, scenarioText, root,
 } from "./harness.mjs";
 
 const MIN_HUE_PIXELS = 500;
@@ -152,6 +153,32 @@ describe("working with the page in headless Chromium", { timeout: 30 * 60_000 },
       const result = JSON.parse((await download(page, "#download-json")).bytes.toString("utf8"));
       assert.equal(result.kind, "solve");
       assert.equal(result.result.tubes.initial[0].directionCount, 12, "the solve's tubes should have 12 directions");
+      assertNoProblems(problems);
+    } finally {
+      await page.close();
+    }
+  });
+
+  test("an edit's certificate, computed in the second worker, is the module's certificate", { timeout: TEST_TIMEOUT }, async () => {
+    const { page, problems } = await loaded("quadrotor-pair");
+    try {
+      const before = await page.evaluate(() => window.__reachguard.state.reply.before.certificate.pairs[0].minMargin);
+      await afterComputation(page, problems, "changing #separation to 0.05", EDIT_TIMEOUT, async () => {
+        await page.fill("#separation", "0.05");
+        await page.dispatchEvent("#separation", "change");
+      });
+      await assertReady(page, "after the separation edit");
+      const shown = await page.evaluate(() => window.__reachguard.state.reply.before.certificate);
+      const text = JSON.stringify(await scenarioText(page));
+      const engine = await import(pathToFileURL(join(root, "pkg", "reachguard.js")).href);
+      engine.initSync({ module: await readFile(join(root, "pkg", "reachguard_bg.wasm")) });
+      const expected = engine.reach(text, { tubes: false, certificate: true }).certificate;
+      assert.equal(shown.certified, expected.certified);
+      assert.equal(shown.pairs[0].minMargin, expected.pairs[0].minMargin, "the page's least margin is the module's, bit for bit");
+      assert.deepEqual(Array.from(shown.pairs[0].sampleMargins), Array.from(expected.pairs[0].sampleMargins));
+      const details = await page.textContent("#details");
+      assert.match(details, new RegExp(`least margin ${expected.pairs[0].minMargin.toFixed(3)} m`), `#details: ${details}`);
+      assert.ok(shown.pairs[0].minMargin > before + 0.5, `a separation 0.95 m smaller should raise the least margin (${before} -> ${shown.pairs[0].minMargin})`);
       assertNoProblems(problems);
     } finally {
       await page.close();

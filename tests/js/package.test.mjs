@@ -258,6 +258,29 @@ test("reach and solve draw in the module: the same drawings as project, without 
   assert.throws(() => project(full.aircraft, { axes: "position" }), (e) => e.code === "invalid_field" && e.path === "axes");
 });
 
+test("certify gives reach's certificate from outer tubes alone, and the same errors", async () => {
+  const { reach, certify } = await load();
+  for (const name of ["quadrotor-pair", "fixedwing-pair"]) {
+    const text = scenarioText(name);
+    const fromReach = reach(text, { tubes: false, certificate: true }).certificate;
+    const alone = certify(text);
+    assert.equal(alone.certified, fromReach.certified, name);
+    assert.equal(alone.pairs.length, fromReach.pairs.length);
+    for (const [i, pair] of alone.pairs.entries()) {
+      const other = fromReach.pairs[i];
+      assert.ok(pair.sampleMargins instanceof Float64Array, "margins cross as typed arrays");
+      for (const key of ["sampleMargins", "intervalMargins", "directions"]) {
+        assert.deepEqual(Array.from(pair[key]), Array.from(other[key]), `${name}: ${key}, bit for bit`);
+      }
+      assert.equal(pair.minMargin, other.minMargin);
+    }
+  }
+  const moved = JSON.parse(scenarioText("fixedwing-pair"));
+  moved.separation = -1;
+  assert.throws(() => certify(JSON.stringify(moved)), (e) => e.code === "out_of_range" && e.path === "separation");
+  assert.throws(() => certify("{"), (e) => e.code === "malformed_json");
+});
+
 test("after a trap inside the module, the next call still works", async () => {
   const { reach, __panicForTests } = await load();
   const before = reach(scenarioText("fixedwing-pair"));
