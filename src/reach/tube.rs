@@ -85,7 +85,8 @@ fn compute_tube_parts(
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
-    let threads = worker_threads(initial.len().div_ceil(LANES), initial.len() * samples * np);
+    let work = initial.len() * samples * np * if with_internal { INTERNAL_WORK } else { 1 };
+    let threads = worker_threads(initial.len().div_ceil(LANES), work);
     let all_finite = propagate_all(&mut tube, problem, &initial, with_internal, threads);
     if !all_finite {
         return Err(Error::new(ErrorCode::Numerical, "the tube overflowed; shorten the horizon or the step"));
@@ -120,9 +121,19 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
     out
 }
 
-/// Below this many stored numbers per tube (directions x samples x np) one thread does it all:
-/// a thread costs tens of microseconds to start.
-const PARALLEL_MIN_VALUES: usize = 100_000;
+/// Below this much work (stored numbers per kind, directions x samples x np, times
+/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all. A thread costs tens of
+/// microseconds to start (spawn and join: 50-70 us median here), and on a VM whose two vCPUs do
+/// not give twice the throughput, each thread of a small tube runs slower: the quadrotor
+/// scenario's outer tubes (331,650 numbers each) took 0.79 ms on one thread and 1.3 ms on two
+/// (BENCHMARKS.md, 15:28 run), and its `solve`, which computes outer tubes every round,
+/// 109-117 ms on one thread against 117-138 ms on two. Its full tubes still gain
+/// (3.4 against 5.2 ms for the scenario).
+const PARALLEL_MIN_WORK: usize = 400_000;
+
+/// How much more a stored number costs with the internal recursion than without (the
+/// quadrotor's full tube takes about five times its outer one, the fixed-wing's twice).
+const INTERNAL_WORK: usize = 3;
 
 /// Runs every batch of [`LANES`] good curves into the tube's storage, on the machine's cores
 /// when the tube is large (natively; wasm has one thread). Batches share nothing but the
@@ -187,9 +198,9 @@ fn chunks_or_empty(v: &mut [f64], size: usize, count: usize) -> Vec<&mut [f64]> 
 /// else means 1). Unset: all the cores the process may use.
 pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
 
-/// How many threads to run `batches` on for a tube storing `values` numbers per kind.
-fn worker_threads(batches: usize, values: usize) -> usize {
-    if cfg!(target_arch = "wasm32") || values < PARALLEL_MIN_VALUES {
+/// How many threads to run `batches` on for a tube of `work` (see [`PARALLEL_MIN_WORK`]).
+fn worker_threads(batches: usize, work: usize) -> usize {
+    if cfg!(target_arch = "wasm32") || work < PARALLEL_MIN_WORK {
         return 1;
     }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
