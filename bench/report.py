@@ -196,11 +196,13 @@ def et_section(et, native) -> list[str]:
         "`solve_ivp` at the package's tolerances) on aircraft A of each paper scenario: the same "
         "`A`, `B`, initial and control sets, the engine's 30 initial directions (`goodCurves` at "
         "sample 0) and its sample times (`python/peers/ellipsoidal_toolbox_bench.py`, data from "
-        "`reachguard reach`). Ours: the same aircraft's tube natively (`examples/bench_suite.rs`), on "
-        "all cores (the batches of 8 directions split over the threads) and on one thread "
-        "(`REACHGUARD_THREADS=1`); the peer runs on one.",
+        "`reachguard reach`). Ours: the same aircraft's tube natively (`examples/bench_suite.rs`), with "
+        "the engine's default threads (a tube is split over the cores from a work of 400,000, its "
+        "stored numbers, times 3 with internals: these outer tubes, 331,650 and 189,630 numbers, run "
+        "on one thread, the full ones on both) and forced to one thread (`REACHGUARD_THREADS=1`); "
+        "the peer runs on one.",
         "",
-        "| scenario | peer `reach_ea` (external, all directions) | ours, external only | ratio | ours, external only, one thread | ratio | ours, external + internal | peer `reach_ia` per direction | peer `reach_ia`, all directions |",
+        "| scenario | peer `reach_ea` (external, all directions) | ours, external only (default threads) | ratio | ours, external only, one thread | ratio | ours, external + internal | peer `reach_ia` per direction | peer `reach_ia`, all directions |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for key, sc in et["scenarios"].items():
