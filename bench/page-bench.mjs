@@ -50,9 +50,17 @@ try {
   // machine's two cores while it is being timed.
   const ready = (n) => page.evaluate((n) => new Promise((resolve, reject) => {
     const done = () => document.body.dataset.state === "ready" && window.__reachguard.timings.length >= n;
+    const failed = () => document.body.dataset.state === "error";
+    const error = () => new Error(`the page reports an error: ${document.getElementById("error")?.textContent}`);
     if (done()) return resolve();
+    if (failed()) return reject(error());
     const timer = setTimeout(() => reject(new Error(`no redraw ${n} within 120 s`)), 120_000);
     const observer = new MutationObserver(() => {
+      if (failed()) {
+        observer.disconnect();
+        clearTimeout(timer);
+        reject(error());
+      }
       if (!done()) return;
       observer.disconnect();
       clearTimeout(timer);

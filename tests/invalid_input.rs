@@ -176,6 +176,14 @@ fn invalid_field_cases() -> Vec<Case> {
             "aircraft[0].initialSet.shape",
         ),
         case(
+            "a diagonal with an unknown member",
+            mutated(|v| {
+                v["aircraft"][0]["initialSet"]["shape"] = json!({"diagonal": vec![1e-4; 10], "note": "x"})
+            }),
+            ErrorCode::InvalidField,
+            "aircraft[0].initialSet.shape.note",
+        ),
+        case(
             "unknown synthesis method",
             mutated(|v| v["synthesis"]["method"] = json!("magic")),
             ErrorCode::InvalidField,

@@ -154,3 +154,39 @@ fn error_paths_match_serde_path_to_error_on_truncations() {
     assert!(checked > 500, "only {checked} cuts");
     assert!(mismatches.is_empty(), "{} of {checked} differ:\n{}", mismatches.len(), mismatches.join("\n"));
 }
+
+/// One-character edits inside the text (deleted, or a `,`, `]`, `:` or `x` put before it):
+/// mostly syntax errors, where serde_json's position is just past the rejected character.
+#[test]
+fn error_paths_match_serde_path_to_error_on_edits() {
+    let mut mismatches = Vec::new();
+    let mut checked = 0;
+    for (name, v) in shipped() {
+        for text in [serde_json::to_string(&v).unwrap(), serde_json::to_string_pretty(&v).unwrap()] {
+            let places: Vec<usize> =
+                (0..text.len()).step_by(5).filter(|&i| text.is_char_boundary(i)).collect();
+            for at in places {
+                let next = text[at..].chars().next().map_or(0, char::len_utf8);
+                let mut edits = vec![format!("{}{}", &text[..at], &text[at + next..])];
+                edits.extend([",", "]", ":", "x"].map(|c| format!("{}{c}{}", &text[..at], &text[at..])));
+                for edited in edits {
+                    let Some(expected) = reference_path(&edited) else { continue };
+                    let got = parse_scenario(&edited).unwrap_err().path;
+                    checked += 1;
+                    if !names_at_least(&got, &expected) {
+                        mismatches.push(format!(
+                            "{name} edited at {at}: got {got:?}, serde_path_to_error {expected:?}"
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 2000, "only {checked} edits");
+    assert!(
+        mismatches.is_empty(),
+        "{} of {checked} differ:\n{}",
+        mismatches.len(),
+        mismatches[..mismatches.len().min(40)].join("\n")
+    );
+}

@@ -112,6 +112,14 @@ worker.onmessage = ({ data }) => {
 };
 verifier.onmessage = ({ data }) => arrived(data, "certificate");
 
+// A worker that dies (or a reply that cannot be read) fails the running computation instead of
+// leaving the page "computing".
+for (const [w, part] of [[worker, "main"], [verifier, "certificate"]]) {
+  const fail = (message) => () => parts && arrived({ id: parts.id, ok: false, error: { code: "internal", message, path: "" } }, part);
+  w.onerror = fail("the engine's worker stopped");
+  w.onmessageerror = fail("the engine's reply could not be read");
+}
+
 function received(data, final) {
   if (final) api.computations += 1;
   if (!data.ok) {

@@ -117,9 +117,10 @@ function handle({ kind, scenario, views = ["plane"], certificate = true }) {
 }
 
 self.onmessage = async ({ data }) => {
-  await ready;
   const { id } = data;
   try {
+    // A module that failed to load answers every request with that error.
+    await ready;
     const start = performance.now();
     const reply = handle(data);
     reply.computeMs = performance.now() - start;

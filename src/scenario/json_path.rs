@@ -19,8 +19,10 @@ enum Frame {
 /// What an error at the offset concerns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Subject {
-    /// The text itself (a syntax error or the text's end): the offset is just past the
-    /// offending character.
+    /// The text ended: the path where it stops.
+    End,
+    /// A character serde_json rejected: the offset is just past it, so the replay stops before
+    /// it (a rejected `,` or `]` must not end the member or element it was found in).
     Syntax,
     /// A value (or key) of the wrong type or out of range: the offset is past it, or just
     /// before a `{` or `[` serde_json only peeked at.
@@ -33,6 +35,7 @@ pub enum Subject {
 /// The path of the field read at byte `offset` of `text` (clamped to its length), in the form
 /// `a.b[2].c`; empty at the top level.
 pub fn path_at(text: &str, offset: usize, subject: Subject) -> String {
+    let offset = if subject == Subject::Syntax { offset.saturating_sub(1) } else { offset };
     let bytes = &text.as_bytes()[..offset.min(text.len())];
     let mut stack: Vec<Frame> = Vec::new();
     let mut closed_last = false;
@@ -69,7 +72,7 @@ pub fn path_at(text: &str, offset: usize, subject: Subject) -> String {
                 match stack.last_mut() {
                     // A key counts once it is complete: a cut-off key names no field.
                     Some(Frame::Object { key, expect_key: expect @ true }) => {
-                        (*key, *expect) = (closed.then_some(content), false);
+                        (*key, *expect) = (closed.then(|| unescaped(content)), false);
                     }
                     _ => start_value(&mut stack),
                 }
@@ -77,10 +80,12 @@ pub fn path_at(text: &str, offset: usize, subject: Subject) -> String {
             _ => start_value(&mut stack),
         }
     }
-    // serde_json reports a wrong type of value it only peeked at (`{`, `[`) before that value:
-    // an element about to start is the one concerned.
+    // serde_json reports a wrong type of value it only peeked at (`{`, `[`) before that value,
+    // and a rejected character where it expected an element: the element about to start is the
+    // one concerned.
     let next = text.as_bytes()[bytes.len()..].iter().find(|c| !c.is_ascii_whitespace());
-    if let (Subject::Value, Some(Frame::Array { started, .. }), Some(c)) = (subject, stack.last_mut(), next) {
+    let element_rule = matches!(subject, Subject::Value | Subject::Syntax);
+    if let (true, Some(Frame::Array { started, .. }), Some(c)) = (element_rule, stack.last_mut(), next) {
         *started |= *c != b']';
     }
     if subject == Subject::MissingField && !closed_last {
@@ -120,6 +125,14 @@ fn string_at(bytes: &[u8], start: usize) -> (String, usize, bool) {
     (content, (end + 1).min(bytes.len()), end < bytes.len())
 }
 
+/// A key as the scenario means it: JSON escapes (`\u0061`) decoded.
+fn unescaped(raw: String) -> String {
+    if !raw.contains('\\') {
+        return raw;
+    }
+    serde_json::from_str::<String>(&format!("\"{raw}\"")).unwrap_or(raw)
+}
+
 fn render(stack: &[Frame]) -> String {
     let mut path = String::new();
     for frame in stack {
@@ -150,7 +163,7 @@ mod tests {
     fn names_members_and_elements() {
         let text = r#"{"a": {"b": [1, {"c": "x,}]\"y"}, 3]}, "d": 4}"#;
         assert_eq!(at(text, r#"{"a""#, Subject::Value), "a");
-        assert_eq!(at(text, r#"{"b": ["#, Subject::Syntax), "a.b");
+        assert_eq!(at(text, r#"{"b": ["#, Subject::End), "a.b");
         // A wrong type at a value serde_json only peeked at: the element about to start.
         assert_eq!(at(text, r#"{"b": ["#, Subject::Value), "a.b[0]");
         assert_eq!(at(text, r#"{"b": [1"#, Subject::Value), "a.b[0]");
@@ -175,10 +188,19 @@ mod tests {
     #[test]
     fn truncated_text_names_the_field_it_stops_in() {
         let text = r#"{"a": {"bc": "unfinished"#;
-        assert_eq!(path_at(text, text.len(), Subject::Syntax), "a.bc");
-        assert_eq!(path_at(text, 9, Subject::Syntax), "a", "a cut-off key names no field");
-        assert_eq!(path_at(r#"{"a": 1,"#, 8, Subject::Syntax), "");
-        assert_eq!(path_at("", 5, Subject::Syntax), "");
+        assert_eq!(path_at(text, text.len(), Subject::End), "a.bc");
+        assert_eq!(path_at(text, 9, Subject::End), "a", "a cut-off key names no field");
+        assert_eq!(path_at(r#"{"a": 1,"#, 8, Subject::End), "");
+        assert_eq!(path_at("", 5, Subject::End), "");
+    }
+
+    #[test]
+    fn a_rejected_character_belongs_to_the_member_it_was_found_in() {
+        // serde_json's position is just past the character it rejected.
+        let text = r#"{"a": {"b": , "c": [1, 0.]}}"#;
+        assert_eq!(at(text, r#""b": ,"#, Subject::Syntax), "a.b");
+        assert_eq!(at(text, r#"0.]"#, Subject::Syntax), "a.c[1]");
+        assert_eq!(path_at(r#"{"\u0061": x"#, 12, Subject::Syntax), "a", "keys are unescaped");
     }
 
     #[test]

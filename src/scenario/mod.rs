@@ -221,7 +221,7 @@ pub struct DisturbanceSpec {
 // Read by `parse::MatrixVisitor`, not serde's untagged enum, which buffers the value and so
 // reports its errors without their place.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
-#[serde(untagged)]
+#[serde(untagged, deny_unknown_fields)]
 pub enum MatrixSpec {
     /// Rows of equal length.
     Rows(Vec<Vec<f64>>),

@@ -32,7 +32,8 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
         let subject = match e.classify() {
             Category::Data if err.message.starts_with("missing field") => Subject::MissingField,
             Category::Data => Subject::Value,
-            _ => Subject::Syntax,
+            Category::Syntax => Subject::Syntax,
+            Category::Eof | Category::Io => Subject::End,
         };
         err.path =
             offset_of(text, e.line(), e.column()).map_or_else(String::new, |at| path_at(text, at, subject));

@@ -291,12 +291,22 @@ impl StageProblem {
 }
 
 /// `|m|_2`, the square root of the largest eigenvalue of `m' m` (a full SVD would add its own
-/// kilobytes to the wasm module for one number); the Frobenius norm, an upper bound, should the
-/// eigen-decomposition fail.
+/// kilobytes to the wasm module for one number), computed on `m` scaled to entries of at most 1
+/// so that `m' m` neither overflows nor underflows; the Frobenius norm, an upper bound, should
+/// the eigen-decomposition fail or give a non-finite value.
 fn spectral_norm(m: &Mat) -> f64 {
-    match sym_eigen(&(m.transpose() * m)) {
-        Ok(eig) => eig.eigenvalues.iter().fold(0.0_f64, |acc, &e| acc.max(e)).sqrt(),
-        Err(_) => m.norm(),
+    let scale = m.amax();
+    if scale == 0.0 || !scale.is_finite() {
+        return m.norm();
+    }
+    let unit = m / scale;
+    let largest = sym_eigen(&(unit.transpose() * &unit))
+        .ok()
+        .filter(|eig| eig.eigenvalues.iter().all(|e| e.is_finite()))
+        .map(|eig| eig.eigenvalues.iter().copied().fold(0.0_f64, f64::max));
+    match largest {
+        Some(e) => e.sqrt() * scale,
+        None => m.norm(),
     }
 }
 
