@@ -233,6 +233,7 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
     // direction's shapes at every sample (two aircraft, 30 directions, 201 samples: 24,000).
     let (mut externals, mut internals) =
         (Vec::with_capacity(t.direction_count), Vec::with_capacity(t.direction_count));
+    let mut planar: Vec<Shape2> = Vec::with_capacity(if d == 2 { t.direction_count } else { 0 });
     for &k in &chosen {
         let centre = &t.centers[k * n..(k + 1) * n];
         let projected_centre: Vec<f64> = options.axes.iter().map(|&a| centre[a]).collect();
@@ -254,8 +255,9 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
         internals.extend((0..t.direction_count).map(|dir| project(t.internal, dir)));
         drawing.centers.extend_from_slice(&projected_centre);
         if d == 2 {
-            let shapes: Vec<Shape2> = externals.iter().map(|m| [m[0], m[1], m[2], m[3]]).collect();
-            for p in outline_of_shapes([projected_centre[0], projected_centre[1]], &shapes, &rays) {
+            planar.clear();
+            planar.extend(externals.iter().map(|m| [m[0], m[1], m[2], m[3]]));
+            for p in outline_of_shapes([projected_centre[0], projected_centre[1]], &planar, &rays) {
                 drawing.outer.extend_from_slice(&p);
             }
         } else {

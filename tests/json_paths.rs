@@ -103,22 +103,56 @@ fn mutations(v: &Value) -> Vec<(String, String)> {
     out
 }
 
-#[test]
-fn error_paths_match_serde_path_to_error_on_mutations() {
-    let mut checked = 0;
-    let mut mismatches = Vec::new();
-    for (name, v) in shipped() {
-        for (label, text) in mutations(&v) {
-            let Some(expected) = reference_path(&text) else { continue };
-            let got = parse_scenario(&text).unwrap_err().path;
-            checked += 1;
-            if got != expected {
-                mismatches.push(format!("{name}: {label}: got {got:?}, serde_path_to_error {expected:?}"));
-            }
+/// Failing texts compared with `serde_path_to_error`, and those whose paths disagree.
+#[derive(Default)]
+struct Tally {
+    checked: usize,
+    mismatches: Vec<String>,
+}
+
+impl Tally {
+    /// Compares the engine's error path for `text` with the reference by `agrees`; a text that
+    /// parses is skipped.
+    fn compare(&mut self, label: impl FnOnce() -> String, text: &str, agrees: fn(&str, &str) -> bool) {
+        let Some(expected) = reference_path(text) else { return };
+        let got = parse_scenario(text).unwrap_err().path;
+        self.checked += 1;
+        if !agrees(&got, &expected) {
+            self.mismatches.push(format!("{}: got {got:?}, serde_path_to_error {expected:?}", label()));
         }
     }
-    assert!(checked > 500, "only {checked} failing mutations");
-    assert!(mismatches.is_empty(), "{} of {checked} differ:\n{}", mismatches.len(), mismatches.join("\n"));
+
+    fn assert_agreed(&self, at_least: usize, what: &str) {
+        let (checked, shown) = (self.checked, &self.mismatches[..self.mismatches.len().min(40)]);
+        assert!(checked > at_least, "only {checked} failing {what}");
+        assert!(
+            self.mismatches.is_empty(),
+            "{} of {checked} differ:\n{}",
+            self.mismatches.len(),
+            shown.join("\n")
+        );
+    }
+}
+
+/// Both shipped scenarios, compact and pretty.
+fn shipped_texts() -> Vec<(&'static str, String)> {
+    shipped()
+        .into_iter()
+        .flat_map(|(name, v)| {
+            [serde_json::to_string(&v).unwrap(), serde_json::to_string_pretty(&v).unwrap()].map(|t| (name, t))
+        })
+        .collect()
+}
+
+#[test]
+fn error_paths_match_serde_path_to_error_on_mutations() {
+    let mut tally = Tally::default();
+    for (name, v) in shipped() {
+        for (label, text) in mutations(&v) {
+            tally.compare(|| format!("{name}: {label}"), &text, |got, expected| got == expected);
+        }
+    }
+    tally.assert_agreed(500, "mutations");
 }
 
 /// Whether `ours` names the place `reference` does or a place inside it. At the end of a cut
@@ -132,61 +166,37 @@ fn names_at_least(ours: &str, reference: &str) -> bool {
         || ours.strip_prefix(reference).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
 }
 
+/// Byte offsets of `text` every `step`, on character boundaries.
+fn places(text: &str, step: usize) -> Vec<usize> {
+    (0..text.len()).step_by(step).filter(|&i| text.is_char_boundary(i)).collect()
+}
+
 /// Cut texts end in a syntax error; the path names where the text stops.
 #[test]
 fn error_paths_match_serde_path_to_error_on_truncations() {
-    let mut mismatches = Vec::new();
-    let mut checked = 0;
-    for (name, v) in shipped() {
-        for text in [serde_json::to_string(&v).unwrap(), serde_json::to_string_pretty(&v).unwrap()] {
-            let cuts: Vec<usize> = (0..text.len()).step_by(7).filter(|&i| text.is_char_boundary(i)).collect();
-            for cut in cuts {
-                let Some(expected) = reference_path(&text[..cut]) else { continue };
-                let got = parse_scenario(&text[..cut]).unwrap_err().path;
-                checked += 1;
-                if !names_at_least(&got, &expected) {
-                    mismatches
-                        .push(format!("{name} cut at {cut}: got {got:?}, serde_path_to_error {expected:?}"));
-                }
-            }
+    let mut tally = Tally::default();
+    for (name, text) in shipped_texts() {
+        for cut in places(&text, 7) {
+            tally.compare(|| format!("{name} cut at {cut}"), &text[..cut], names_at_least);
         }
     }
-    assert!(checked > 500, "only {checked} cuts");
-    assert!(mismatches.is_empty(), "{} of {checked} differ:\n{}", mismatches.len(), mismatches.join("\n"));
+    tally.assert_agreed(500, "cuts");
 }
 
 /// One-character edits inside the text (deleted, or a `,`, `]`, `:` or `x` put before it):
 /// mostly syntax errors, where serde_json's position is just past the rejected character.
 #[test]
 fn error_paths_match_serde_path_to_error_on_edits() {
-    let mut mismatches = Vec::new();
-    let mut checked = 0;
-    for (name, v) in shipped() {
-        for text in [serde_json::to_string(&v).unwrap(), serde_json::to_string_pretty(&v).unwrap()] {
-            let places: Vec<usize> =
-                (0..text.len()).step_by(5).filter(|&i| text.is_char_boundary(i)).collect();
-            for at in places {
-                let next = text[at..].chars().next().map_or(0, char::len_utf8);
-                let mut edits = vec![format!("{}{}", &text[..at], &text[at + next..])];
-                edits.extend([",", "]", ":", "x"].map(|c| format!("{}{c}{}", &text[..at], &text[at..])));
-                for edited in edits {
-                    let Some(expected) = reference_path(&edited) else { continue };
-                    let got = parse_scenario(&edited).unwrap_err().path;
-                    checked += 1;
-                    if !names_at_least(&got, &expected) {
-                        mismatches.push(format!(
-                            "{name} edited at {at}: got {got:?}, serde_path_to_error {expected:?}"
-                        ));
-                    }
-                }
+    let mut tally = Tally::default();
+    for (name, text) in shipped_texts() {
+        for at in places(&text, 5) {
+            let next = text[at..].chars().next().map_or(0, char::len_utf8);
+            let mut edits = vec![format!("{}{}", &text[..at], &text[at + next..])];
+            edits.extend([",", "]", ":", "x"].map(|c| format!("{}{c}{}", &text[..at], &text[at..])));
+            for edited in edits {
+                tally.compare(|| format!("{name} edited at {at}"), &edited, names_at_least);
             }
         }
     }
-    assert!(checked > 2000, "only {checked} edits");
-    assert!(
-        mismatches.is_empty(),
-        "{} of {checked} differ:\n{}",
-        mismatches.len(),
-        mismatches[..mismatches.len().min(40)].join("\n")
-    );
+    tally.assert_agreed(2000, "edits");
 }

@@ -124,8 +124,9 @@ self.onmessage = async ({ data }) => {
     const start = performance.now();
     const reply = handle(data);
     reply.computeMs = performance.now() - start;
-    // Drawings are made fresh for every reply, so their buffers can move to the page.
-    self.postMessage({ id, ok: true, reply }, data.kind === "export" || data.kind === "certify" ? [] : transferables(reply));
+    // Drawings are made fresh for every reply, so their buffers can move to the page (an
+    // export or a certificate has none).
+    self.postMessage({ id, ok: true, reply }, transferables(reply));
   } catch (e) {
     self.postMessage({ id, ok: false, error: { code: e.code ?? "internal", message: e.message ?? String(e), path: e.path ?? "" } });
   }

@@ -67,12 +67,12 @@ pub fn path_at(text: &str, offset: usize, subject: Subject) -> String {
             },
             b':' => {}
             b'"' => {
-                let (content, end, closed) = string_at(bytes, i);
-                i = end;
+                let (start, end) = (i, string_end(bytes, i));
+                i = (end + 1).min(bytes.len());
                 match stack.last_mut() {
                     // A key counts once it is complete: a cut-off key names no field.
                     Some(Frame::Object { key, expect_key: expect @ true }) => {
-                        (*key, *expect) = (closed.then(|| unescaped(content)), false);
+                        (*key, *expect) = ((end < bytes.len()).then(|| unescaped(&bytes[start..end])), false);
                     }
                     _ => start_value(&mut stack),
                 }
@@ -113,20 +113,19 @@ fn start_value(stack: &mut [Frame]) {
     }
 }
 
-/// The raw content of the string whose opening quote is just before `start`, the offset after
-/// its closing quote (the end of `bytes` if it does not close there), and whether it closes.
-fn string_at(bytes: &[u8], start: usize) -> (String, usize, bool) {
+/// The offset of the closing quote of the string whose opening quote is just before `start`
+/// (the end of `bytes` if it does not close there).
+fn string_end(bytes: &[u8], start: usize) -> usize {
     let mut i = start;
     while i < bytes.len() && bytes[i] != b'"' {
         i += if bytes[i] == b'\\' { 2 } else { 1 };
     }
-    let end = i.min(bytes.len());
-    let content = String::from_utf8_lossy(&bytes[start..end]).into_owned();
-    (content, (end + 1).min(bytes.len()), end < bytes.len())
+    i.min(bytes.len())
 }
 
-/// A key as the scenario means it: JSON escapes (`\u0061`) decoded.
-fn unescaped(raw: String) -> String {
+/// A key as the scenario means it: its raw bytes with JSON escapes (`\u0061`) decoded.
+fn unescaped(raw: &[u8]) -> String {
+    let raw = String::from_utf8_lossy(raw).into_owned();
     if !raw.contains('\\') {
         return raw;
     }
