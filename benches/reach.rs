@@ -3,8 +3,8 @@
 #![allow(missing_docs, clippy::expect_used)]
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reachguard::reach::compute_tube;
 use reachguard::scenario::{parse_scenario, prepare};
+use reachguard::solve::compute_tubes;
 
 /// Freed memory stays with the process for the next computation (Cargo.toml says why).
 #[cfg(not(target_arch = "wasm32"))]
@@ -16,11 +16,7 @@ fn quadrotor_tubes(c: &mut Criterion) {
         .expect("the shipped scenario");
     let prepared = prepare(&parse_scenario(&text).expect("parses")).expect("valid");
     c.bench_function("quadrotor-pair reach tubes (2 aircraft, 30 dirs, 200 samples)", |b| {
-        b.iter(|| {
-            for a in &prepared.aircraft {
-                std::hint::black_box(compute_tube(&a.problem, &prepared.grid, &a.directions).expect("tube"));
-            }
-        })
+        b.iter(|| std::hint::black_box(compute_tubes(&prepared, &prepared.aircraft).expect("tubes")))
     });
 }
 

@@ -20,7 +20,7 @@ use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
-use crate::reach::{compute_outer_tube, compute_tube, ReachTube};
+use crate::reach::{ReachTube, TubeJob};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::encounter::{find_encounter, Encounter};
@@ -187,7 +187,7 @@ pub struct SolveRun {
 
 /// Tubes of every aircraft.
 pub fn compute_tubes(prepared: &PreparedScenario, aircraft: &[PreparedAircraft]) -> Result<Vec<ReachTube>> {
-    aircraft.iter().map(|a| compute_tube(&a.problem, &prepared.grid, &a.directions)).collect()
+    tubes_of(prepared, aircraft, true)
 }
 
 /// Outer tubes of every aircraft (no internal approximations): what the verifier needs.
@@ -195,7 +195,16 @@ pub fn compute_outer_tubes(
     prepared: &PreparedScenario,
     aircraft: &[PreparedAircraft],
 ) -> Result<Vec<ReachTube>> {
-    aircraft.iter().map(|a| compute_outer_tube(&a.problem, &prepared.grid, &a.directions)).collect()
+    tubes_of(prepared, aircraft, false)
+}
+
+fn tubes_of(
+    prepared: &PreparedScenario,
+    aircraft: &[PreparedAircraft],
+    with_internal: bool,
+) -> Result<Vec<ReachTube>> {
+    let jobs: Vec<TubeJob<'_>> = aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
+    crate::reach::compute_tubes(&jobs, &prepared.grid, with_internal)
 }
 
 /// Certifies every pair of `aircraft` with their `tubes`; the `hints` are tried for the pair of

@@ -111,9 +111,8 @@ impl Batch {
 }
 
 /// Runs the recursions (the internal one if `with_internal`) along the good curves starting at
-/// `directions` (at most [`LANES`]), writing every sample into `out`. Returns whether every
-/// stored value is finite.
-#[inline(never)]
+/// `directions` (at most [`LANES`]), writing every sample into `out`, with the widest vector
+/// instructions this CPU has ([`Isa::detected`]). Returns whether every stored value is finite.
 pub fn propagate_batch(
     p: &StepMatrices,
     start: Start<'_>,
@@ -122,6 +121,106 @@ pub fn propagate_batch(
     out: &mut BatchOutput<'_>,
     with_internal: bool,
 ) -> bool {
+    propagate_batch_with(Isa::detected(), p, start, steps, directions, out, with_internal)
+}
+
+/// [`propagate_batch`] compiled for `isa`, which must be one this CPU has (else the baseline
+/// runs). Every `isa` gives the same bits: the kernels multiply and add separately (Rust never
+/// fuses them into FMAs), in the same order, only more lanes per instruction.
+#[inline(never)]
+pub fn propagate_batch_with(
+    isa: Isa,
+    p: &StepMatrices,
+    start: Start<'_>,
+    steps: Steps,
+    directions: &[Vector],
+    out: &mut BatchOutput<'_>,
+    with_internal: bool,
+) -> bool {
+    let args = (p, start, steps, directions, out, with_internal);
+    match isa.available() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: `available` has checked that this CPU supports AVX-512F.
+            #[allow(unsafe_code)]
+            unsafe {
+                x86::propagate_avx512(args)
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            // SAFETY: `available` has checked that this CPU supports AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                x86::propagate_avx2(args)
+            }
+        }
+        _ => run(args),
+    }
+}
+
+/// The arguments of [`propagate_batch`], passed as one to the per-ISA copies.
+type Args<'a, 'b, 'c> = (&'a StepMatrices, Start<'a>, Steps, &'a [Vector], &'b mut BatchOutput<'c>, bool);
+
+/// The vector instruction sets the batch kernels are compiled for. In wasm and on other CPUs
+/// only [`Isa::Baseline`] (the target's default: SSE2 on x86-64, `simd128` in the npm package).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// The target's default features.
+    Baseline,
+    /// x86-64 AVX2: a lane of eight `f64` in two 256-bit registers.
+    Avx2,
+    /// x86-64 AVX-512F: a lane in one 512-bit register.
+    Avx512,
+}
+
+impl Isa {
+    /// Every instruction set, narrowest first.
+    pub const ALL: [Isa; 3] = [Isa::Baseline, Isa::Avx2, Isa::Avx512];
+
+    /// The widest instruction set this CPU supports.
+    pub fn detected() -> Isa {
+        Isa::ALL.into_iter().rev().find(|isa| isa.available() == *isa).unwrap_or(Isa::Baseline)
+    }
+
+    /// `self` if this CPU supports it, else [`Isa::Baseline`].
+    pub fn available(self) -> Isa {
+        let supported = match self {
+            Isa::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        };
+        if supported {
+            self
+        } else {
+            Isa::Baseline
+        }
+    }
+}
+
+/// The batch kernels compiled with wider vector instructions: the same code as [`run`], which
+/// is inlined (with everything it calls) into functions with these target features.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{run, Args};
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn propagate_avx2(args: Args<'_, '_, '_>) -> bool {
+        run(args)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn propagate_avx512(args: Args<'_, '_, '_>) -> bool {
+        run(args)
+    }
+}
+
+#[inline(always)]
+fn run((p, start, steps, directions, out, with_internal): Args<'_, '_, '_>) -> bool {
     let mut b = Batch::new(p, start, directions);
     out.store(&mut b, p, 0, with_internal);
     for step in 1..=steps.total {
@@ -139,6 +238,7 @@ pub fn propagate_batch(
 
 /// `l <- Phi^{-T} l / |Phi^{-T} l|` per lane; a lane keeps its `l` if that is zero or not finite
 /// (a purely stiff `l`).
+#[inline(always)]
 fn advance_directions(p: &StepMatrices, b: &mut Batch) {
     p.phi_inv_t_rows.mul_vec(&mut b.l_next, &b.l);
     let mut norm_sq = ZERO;
@@ -161,6 +261,7 @@ fn advance_directions(p: &StepMatrices, b: &mut Batch) {
 
 /// `X <- ext_sum(Phi X Phi', h W_i)` tight along `l`: `X = (sum a) (Y / a_Y + sum_i h W_i / a_i)`
 /// with `a = sqrt(l' M l)` floored as in reachguard's `weight_floor` (`None` for an exactly zero part).
+#[inline(always)]
 fn external_step(p: &StepMatrices, b: &mut Batch) {
     p.pattern.outer_products(&mut b.ll, &b.l);
     p.sandwich.apply(&mut b.y, &b.x, &mut b.t);
@@ -208,6 +309,7 @@ fn external_step(p: &StepMatrices, b: &mut Batch) {
 
 /// `M <- Phi M + sum_i S_i H_i`, with reflections `H_i` turning every part's image of `l` onto
 /// the direction of `(Phi M)' l` (reachguard's `ellipsoid::minkowski::add_aligned_factor`).
+#[inline(always)]
 fn internal_step(p: &StepMatrices, b: &mut Batch) {
     let n = p.packing.n;
     p.phi_rows.mul_full(&mut b.tmp, &b.m);
@@ -232,18 +334,26 @@ fn internal_step(p: &StepMatrices, b: &mut Batch) {
         s.mul_vec(&mut b.sw, &b.w);
         for ((m_col, s_col), w) in b.m.chunks_exact_mut(n).zip(s_full.as_slice().chunks_exact(n)).zip(&b.w) {
             let c: Lane = std::array::from_fn(|t| coef[t] * w[t]);
+            // Indexed on purpose: a plain loop over the entries would be vectorised across
+            // them (lane by lane, with gathers and scatters) instead of across the lanes.
             for &r in rows {
-                let (m, s, sw) = (&mut m_col[r], s_col[r], &b.sw[r]);
-                for t in 0..LANES {
-                    m[t] = (m[t] + s) + c[t] * sw[t];
-                }
+                add_reflected(&mut m_col[r], s_col[r], &c, &b.sw[r]);
             }
         }
     }
 }
 
+/// `m <- (m + s) + c sw`, lane-wise: one entry of `M + S H`.
+#[inline(always)]
+fn add_reflected(m: &mut Lane, s: f64, c: &Lane, sw: &Lane) {
+    for t in 0..LANES {
+        m[t] = (m[t] + s) + c[t] * sw[t];
+    }
+}
+
 /// Lane-wise `|r|`, after replacing a zero `r = M' l` (a point initial set) by the first
 /// non-zero image `S_i l`.
+#[inline(always)]
 fn fall_back_to_an_image(reference: &mut [Lane], images: &[Vec<Lane>]) -> Lane {
     let mut norm = lane_norm(reference);
     for t in 0..LANES {
@@ -260,6 +370,7 @@ fn fall_back_to_an_image(reference: &mut [Lane], images: &[Vec<Lane>]) -> Lane {
     norm
 }
 
+#[inline(always)]
 fn lane_norm(v: &[Lane]) -> Lane {
     let mut sq = ZERO;
     for x in v {
@@ -271,6 +382,7 @@ fn lane_norm(v: &[Lane]) -> Lane {
 /// The Householder vector `w = from/|from| - to/|to|` of the reflection taking `from` onto the
 /// direction of `to`, and its coefficient `-2 / w'w`; lanes with nothing to reflect (a zero or
 /// non-finite vector, or already aligned) get `w = 0` and coefficient 0, which leaves `M` as is.
+#[inline(always)]
 fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lane {
     let from_norm = lane_norm(from);
     for ((w, f), o) in w.iter_mut().zip(from).zip(to) {
@@ -313,6 +425,7 @@ pub struct BatchOutput<'a> {
 
 impl BatchOutput<'_> {
     /// Stores sample `k` of every real lane (`M M'` computed here: only samples need it).
+    #[inline(always)]
     fn store(&mut self, b: &mut Batch, p: &StepMatrices, k: usize, with_internal: bool) {
         let n = self.n;
         probe(&mut b.probe, &b.x);
@@ -341,6 +454,7 @@ impl BatchOutput<'_> {
 }
 
 /// Copies lane `t < count` of the packed lane matrix `x` to `storage[start(t)..][..np]`.
+#[inline(always)]
 fn store_lanes(storage: &mut [f64], np: usize, start: impl Fn(usize) -> usize, count: usize, x: &[Lane]) {
     for t in 0..count {
         for (o, v) in storage[start(t)..start(t) + np].iter_mut().zip(x) {
@@ -349,8 +463,21 @@ fn store_lanes(storage: &mut [f64], np: usize, start: impl Fn(usize) -> usize, c
     }
 }
 
+/// `acc += 0 v` over `values`: stays zero while every value is finite. Four partial sums, so
+/// that the adds do not wait on each other.
+#[inline(always)]
 fn probe(acc: &mut Lane, values: &[Lane]) {
-    for v in values {
-        mul_add(acc, 0.0, v);
+    let mut parts = [ZERO; 4];
+    let quads = values.chunks_exact(4);
+    for v in quads.remainder() {
+        mul_add(&mut parts[0], 0.0, v);
+    }
+    for quad in quads {
+        for (part, v) in parts.iter_mut().zip(quad) {
+            mul_add(part, 0.0, v);
+        }
+    }
+    for part in &parts {
+        mul_add(acc, 1.0, part);
     }
 }

@@ -3,9 +3,13 @@
 //! Every good curve of a tube goes through the same products with the same step matrices
 //! (`Phi X Phi'`, `Phi M`, `M M'`), only with its own `X`, `M` and `l`. Storing one [`Lane`] per
 //! matrix entry (entry-major, direction-minor) turns each scalar multiply-add into one over
-//! `LANES` independent values, which the compiler keeps in vector registers (SSE2 natively,
-//! `simd128` in wasm). Per lane the arithmetic is the scalar recursion's, in a fixed order, so
-//! native and wasm results agree bit for bit.
+//! `LANES` independent values, which the compiler keeps in vector registers (SSE2, AVX2 or
+//! AVX-512 natively, see [`crate::batch::Isa`]; `simd128` in wasm). Per lane the arithmetic is
+//! the scalar recursion's, in a fixed order, so native and wasm results agree bit for bit.
+//!
+//! A loop over entries whose iterations are independent is vectorised by LLVM across the
+//! entries instead (lane by lane, with gathers and scatters), several times slower: the kernels
+//! keep such loops as sums or over index lists, where only the lanes are vectorised.
 //!
 //! Symmetric matrices are stored packed (the lower triangle, column by column); products with
 //! the step matrix `Phi` skip its structural zeros (a quadrotor's `e^{A h}` has 23 non-zeros of
@@ -84,6 +88,7 @@ impl SparseRows {
     }
 
     /// `out = A v` for lane vectors (`out` and `v` of length `ncols` / `nrows`).
+    #[inline(always)]
     pub fn mul_vec(&self, out: &mut [Lane], v: &[Lane]) {
         for (o, row) in out.iter_mut().zip(&self.rows) {
             let mut acc = ZERO;
@@ -102,6 +107,7 @@ impl SparseRows {
     }
 
     /// `out = A M` for a square lane matrix `M` (full, column-major, `n x n`).
+    #[inline(always)]
     pub fn mul_full(&self, out: &mut [Lane], m: &[Lane]) {
         let n = self.rows.len();
         for (m_col, out_col) in m.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
@@ -155,14 +161,26 @@ impl Packing {
     }
 
     /// `out = M M'` (packed) for a square lane matrix `M` (full, column-major).
+    #[inline(always)]
     pub fn gram(&self, out: &mut [Lane], m: &[Lane]) {
+        // Column `j` of the packed lower triangle, two entries at a time: they share the loads
+        // of `m_kj`, and their sums (each over ascending `k`, as a plain loop would) do not
+        // wait on each other.
         let n = self.n;
-        for (o, &(i, j)) in out.iter_mut().zip(&self.entries) {
-            let mut acc = ZERO;
-            for k in 0..n {
-                mul_add_lanes(&mut acc, &m[k * n + i], &m[k * n + j]);
+        let mut rest = out;
+        for j in 0..n {
+            let (column, tail) = rest.split_at_mut(n - j);
+            rest = tail;
+            let mut pairs = column.chunks_exact_mut(2);
+            let mut i = j;
+            for pair in &mut pairs {
+                gram_block::<2>(pair, m, n, i, j);
+                i += 2;
             }
-            *o = acc;
+            let single = pairs.into_remainder();
+            if !single.is_empty() {
+                gram_block::<1>(single, m, n, i, j);
+            }
         }
     }
 
@@ -177,6 +195,19 @@ impl Packing {
     }
 }
 
+/// `out[u] = sum_k M_{i+u,k} M_jk` for `u < W` (`M` full, column-major, `n x n`).
+#[inline(always)]
+fn gram_block<const W: usize>(out: &mut [Lane], m: &[Lane], n: usize, i: usize, j: usize) {
+    let mut acc = [ZERO; W];
+    for m_k in m.chunks_exact(n) {
+        let c = &m_k[j];
+        for (a, x) in acc.iter_mut().zip(&m_k[i..i + W]) {
+            mul_add_lanes(a, x, c);
+        }
+    }
+    out.copy_from_slice(&acc);
+}
+
 /// `c_ij l_i l_j` for packed entry `(i, j)`: `c = 1` on the diagonal, 2 off it.
 #[inline(always)]
 fn packed_product(l: &[f64], i: usize, j: usize) -> f64 {
@@ -189,6 +220,7 @@ fn packed_product(l: &[f64], i: usize, j: usize) -> f64 {
 
 /// `sum_e x_e ll_e` lane-wise: with `ll` from [`crate::pattern::SymmetricPattern::outer_products`]
 /// of `l`, the quadratic form `l' X l` of a shape `X` on the same entries.
+#[inline(always)]
 pub fn lane_quad_form(x: &[Lane], ll: &[Lane]) -> Lane {
     let mut acc = ZERO;
     for (x, p) in x.iter().zip(ll) {
@@ -198,6 +230,7 @@ pub fn lane_quad_form(x: &[Lane], ll: &[Lane]) -> Lane {
 }
 
 /// [`lane_quad_form`] for a shape shared by all lanes (scalar entries).
+#[inline(always)]
 pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
     let mut acc = ZERO;
     for (&x, p) in x.iter().zip(ll) {

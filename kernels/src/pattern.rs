@@ -87,6 +87,7 @@ impl SymmetricPattern {
 impl SymmetricPattern {
     /// The products `c_ij l_i l_j` of the active entries, `c = 1` on the diagonal and 2 off
     /// it, so that `l' X l = sum_e X_e ll_e` ([`crate::lanes::lane_quad_form`]).
+    #[inline(always)]
     pub fn outer_products(&self, out: &mut [Lane], l: &[Lane]) {
         for (o, &(i, j)) in out.iter_mut().zip(&self.entries) {
             let c = if i == j { 1.0 } else { 2.0 };
@@ -120,6 +121,7 @@ impl SymmetricPattern {
     /// trace, or `max_ij |X_ij|` where the trace is not positive (0 only for `X = 0`). For a PSD
     /// `X` this is reachguard's `ellipsoid::minkowski::weight_floor`'s `max(trace, max |X_ij|)`:
     /// the trace is the larger. (The inactive entries are zeros, which change neither.)
+    #[inline(always)]
     pub fn size(&self, x: &[Lane]) -> Lane {
         let mut trace = ZERO;
         for &e in &self.diagonal {
@@ -228,6 +230,7 @@ impl Sandwich {
 
     /// `out = Phi X Phi'` on the active entries (`x` and `out` indexed as the pattern), exactly
     /// symmetric; `t` is scratch of [`Sandwich::scratch_len`] lanes.
+    #[inline(always)]
     pub fn apply(&self, out: &mut [Lane], x: &[Lane], t: &mut [Lane]) {
         let mut start = 0;
         for (t, &end) in t.iter_mut().zip(&self.t_ends) {

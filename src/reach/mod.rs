@@ -20,7 +20,7 @@ pub use projection::{
 };
 pub use propagator::Propagator;
 pub use support::{ExactSupport, SupportEstimate};
-pub use tube::{compute_outer_tube, compute_tube, PositionExternals, ReachTube};
+pub use tube::{compute_outer_tube, compute_tube, compute_tubes, PositionExternals, ReachTube, TubeJob};
 
 use crate::dynamics::LinearSystem;
 use crate::ellipsoid::Ellipsoid;

@@ -7,7 +7,7 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
-use reachguard_kernels::batch::{propagate_batch, BatchOutput, Start, Steps};
+use reachguard_kernels::batch::{propagate_batch_with, BatchOutput, Isa, Start, Steps};
 
 use super::lanes::{dot, least_lane_form, packed_quad_form, unpack, Packing, LANES};
 use super::{Propagator, ReachProblem, TimeGrid};
@@ -45,7 +45,62 @@ pub struct ReachTube {
 
 /// Computes the tube of `problem` on `grid` along the good curves starting at `directions`.
 pub fn compute_tube(problem: &ReachProblem, grid: &TimeGrid, directions: &[Vector]) -> Result<ReachTube> {
-    compute_tube_parts(problem, grid, directions, true)
+    compute_tube_parts(problem, grid, directions, true, usize::MAX, Storage::default())
+}
+
+/// One tube of [`compute_tubes`]: a problem and its initial directions.
+pub type TubeJob<'a> = (&'a ReachProblem, &'a [Vector]);
+
+/// The tubes of several problems on one grid, in order (internal approximations if
+/// `with_internal`): [`compute_tube`] or [`compute_outer_tube`] of each, the same bits. When
+/// there are at least as many tubes as threads ([`worker_threads`] of their work together),
+/// each thread computes whole tubes, so that their set-up and storage run in parallel too and
+/// every tube's memory stays with one core; else each tube is split over the threads by its
+/// batches. The first error, in job order, is returned.
+pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool) -> Result<Vec<ReachTube>> {
+    let one = |&(problem, directions): &TubeJob<'_>, threads: usize, storage: Storage| {
+        compute_tube_parts(problem, grid, directions, with_internal, threads, storage)
+    };
+    let batches = jobs.iter().map(|(_, d)| d.len().div_ceil(LANES)).sum();
+    let work = jobs.iter().map(|&(p, d)| tube_work(p.state_dim(), d.len(), grid, with_internal)).sum();
+    let threads = worker_threads(batches, work);
+    if threads <= 1 || jobs.len() < threads {
+        return jobs.iter().map(|job| one(job, usize::MAX, Storage::default())).collect();
+    }
+    // The storage is reserved here and only written by the threads: memory this thread's
+    // allocator has freed is reused, where a new thread's allocator would take (and fault in)
+    // fresh pages for every tube.
+    let mut per_thread: Vec<Vec<(&TubeJob<'_>, Storage)>> = (0..threads).map(|_| Vec::new()).collect();
+    for (i, job) in jobs.iter().enumerate() {
+        per_thread[i % threads].push((job, Storage::reserve(job, grid, with_internal)));
+    }
+    let one = &one;
+    let per_thread: Vec<Vec<Result<ReachTube>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = per_thread
+            .into_iter()
+            .map(|slot| {
+                scope.spawn(move || slot.into_iter().map(|(job, storage)| one(job, 1, storage)).collect())
+            })
+            .collect();
+        // A tube cannot panic (see `propagate_all`), so `join` only fails if that is wrong: its
+        // tubes are then reported as an error below rather than the panic propagated.
+        handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
+    });
+    let mut per_thread: Vec<_> = per_thread.into_iter().map(Vec::into_iter).collect();
+    (0..jobs.len())
+        .map(|i| {
+            per_thread[i % threads]
+                .next()
+                .unwrap_or_else(|| Err(Error::new(ErrorCode::Numerical, "a tube's thread stopped")))
+        })
+        .collect()
+}
+
+/// `v` as `len` zeros (reusing its allocation when it is large enough).
+fn zeros(mut v: Vec<f64>, len: usize) -> Vec<f64> {
+    v.clear();
+    v.resize(len, 0.0);
+    v
 }
 
 /// [`compute_tube`] without the internal approximations (`internal` is empty; the inner
@@ -55,7 +110,28 @@ pub fn compute_outer_tube(
     grid: &TimeGrid,
     directions: &[Vector],
 ) -> Result<ReachTube> {
-    compute_tube_parts(problem, grid, directions, false)
+    compute_tube_parts(problem, grid, directions, false, usize::MAX, Storage::default())
+}
+
+/// Memory for a tube's bulk storage, allocated (not yet written) by the thread that will free
+/// it; [`compute_tube_parts`] sizes and fills it.
+#[derive(Debug, Default)]
+struct Storage {
+    good_curves: Vec<f64>,
+    external: Vec<f64>,
+    internal: Vec<f64>,
+}
+
+impl Storage {
+    fn reserve(&(problem, directions): &TubeJob<'_>, grid: &TimeGrid, with_internal: bool) -> Self {
+        let (n, per_direction) = (problem.state_dim(), directions.len() * (grid.samples + 1));
+        let np = n * (n + 1) / 2;
+        Storage {
+            good_curves: Vec::with_capacity(per_direction * n),
+            external: Vec::with_capacity(per_direction * np),
+            internal: Vec::with_capacity(if with_internal { per_direction * np } else { 0 }),
+        }
+    }
 }
 
 fn compute_tube_parts(
@@ -63,6 +139,8 @@ fn compute_tube_parts(
     grid: &TimeGrid,
     directions: &[Vector],
     with_internal: bool,
+    max_threads: usize,
+    storage: Storage,
 ) -> Result<ReachTube> {
     let n = problem.state_dim();
     let initial: Vec<Vector> = directions
@@ -79,15 +157,16 @@ fn compute_tube_parts(
         n,
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
-        good_curves: vec![0.0; initial.len() * samples * n],
-        external: vec![0.0; initial.len() * samples * np],
-        internal: vec![0.0; shapes],
+        good_curves: zeros(storage.good_curves, initial.len() * samples * n),
+        external: zeros(storage.external, initial.len() * samples * np),
+        internal: zeros(storage.internal, shapes),
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
-    let work = initial.len() * samples * np * if with_internal { INTERNAL_WORK } else { 1 };
-    let threads = worker_threads(initial.len().div_ceil(LANES), work);
-    let all_finite = propagate_all(&mut tube, problem, &initial, with_internal, threads);
+    let work = tube_work(n, initial.len(), grid, with_internal);
+    let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
+    let all_finite =
+        propagate_all(&mut tube, problem, &initial, with_internal, Run { threads, isa: Isa::detected() });
     if !all_finite {
         return Err(Error::new(ErrorCode::Numerical, "the tube overflowed; shorten the horizon or the step"));
     }
@@ -131,6 +210,12 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 /// (3.4 against 5.2 ms for the scenario).
 const PARALLEL_MIN_WORK: usize = 400_000;
 
+/// The work of a tube in the unit of [`PARALLEL_MIN_WORK`].
+fn tube_work(n: usize, directions: usize, grid: &TimeGrid, with_internal: bool) -> usize {
+    let stored = directions * (grid.samples + 1) * n * (n + 1) / 2;
+    stored * if with_internal { INTERNAL_WORK } else { 1 }
+}
+
 /// How much more a stored number costs with the internal recursion than without (the
 /// quadrotor's full tube takes about five times its outer one, the fixed-wing's twice).
 const INTERNAL_WORK: usize = 3;
@@ -144,7 +229,7 @@ fn propagate_all(
     problem: &ReachProblem,
     initial: &[Vector],
     with_internal: bool,
-    threads: usize,
+    Run { threads, isa }: Run,
 ) -> bool {
     let (n, samples) = (tube.n, tube.grid.samples + 1);
     let p = &tube.propagator;
@@ -166,7 +251,7 @@ fn propagate_all(
     let start = Start { shape: problem.initial.shape(), factor: &p.initial_factor };
     let steps = Steps { total: grid.total_steps(), substeps: grid.substeps };
     let run = |(directions, mut out): (&[Vector], BatchOutput<'_>)| {
-        propagate_batch(&p.kernel, start, steps, directions, &mut out, with_internal)
+        propagate_batch_with(isa, &p.kernel, start, steps, directions, &mut out, with_internal)
     };
     if threads <= 1 {
         return jobs.into_iter().map(run).fold(true, |a, b| a & b);
@@ -184,6 +269,14 @@ fn propagate_all(
         // that is wrong; count such a batch as not finite rather than propagate the panic.
         handles.into_iter().map(|h| h.join().unwrap_or(false)).fold(true, |a, b| a & b)
     })
+}
+
+/// How [`propagate_all`] runs the batches: on how many threads, with which vector instructions
+/// (the same bits with every choice).
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    threads: usize,
+    isa: Isa,
 }
 
 /// `count` chunks of `v` of `size`, or `count` empty slices when `v` is empty (no internals).
@@ -442,6 +535,37 @@ mod tests {
     }
 
     #[test]
+    fn tubes_computed_together_are_the_tubes_computed_one_by_one_in_order() {
+        let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        let prepared = prepare(&s).unwrap();
+        let [a, b] = [&prepared.aircraft[0], &prepared.aircraft[1]];
+        // Three jobs on two threads: one thread computes two tubes, and the order is restored.
+        let jobs: Vec<TubeJob<'_>> =
+            [a, b, a].iter().map(|x| (&x.problem, x.directions.as_slice())).collect();
+        for with_internal in [true, false] {
+            let together = compute_tubes(&jobs, &prepared.grid, with_internal).unwrap();
+            for (tube, &(problem, directions)) in together.iter().zip(&jobs) {
+                let alone = compute_tube_parts(
+                    problem,
+                    &prepared.grid,
+                    directions,
+                    with_internal,
+                    1,
+                    Storage::default(),
+                )
+                .unwrap();
+                assert!(tube.external == alone.external && tube.internal == alone.internal);
+                assert!(tube.good_curves == alone.good_curves && tube.centers == alone.centers);
+            }
+        }
+        let mut bad = prepared.aircraft[1].directions.clone();
+        bad[0] = Vector::zeros(bad[0].len());
+        let jobs = [jobs[0], (&b.problem, bad.as_slice())];
+        let e = compute_tubes(&jobs, &prepared.grid, true).unwrap_err();
+        assert_eq!(e.path, "directions[0]");
+    }
+
+    #[test]
     fn the_tube_does_not_depend_on_the_thread_count() {
         let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
         let prepared = prepare(&s).unwrap();
@@ -453,13 +577,45 @@ mod tests {
             t.external.fill(0.0);
             t.internal.fill(0.0);
             t.good_curves.fill(0.0);
-            assert!(propagate_all(&mut t, &a.problem, &unit, true, threads));
+            assert!(propagate_all(&mut t, &a.problem, &unit, true, Run { threads, isa: Isa::detected() }));
             t
         };
         let (one, three) = (on(1), on(3));
         assert!(one.external == three.external && one.internal == three.internal);
         assert!(one.good_curves == three.good_curves);
         assert!(one.external == tube.external && one.internal == tube.internal);
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_baselines_bits() {
+        for text in [
+            include_str!("../../scenarios/quadrotor-pair.json"),
+            include_str!("../../scenarios/fixedwing-pair.json"),
+        ] {
+            let mut s = parse_scenario(text).unwrap();
+            s.samples = 60;
+            let prepared = prepare(&s).unwrap();
+            for a in &prepared.aircraft {
+                let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+                let unit: Vec<Vector> =
+                    a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
+                let with = |isa: Isa| {
+                    let mut t = tube.clone();
+                    for v in [&mut t.external, &mut t.internal, &mut t.good_curves] {
+                        v.fill(0.0);
+                    }
+                    assert!(propagate_all(&mut t, &a.problem, &unit, true, Run { threads: 1, isa }));
+                    [t.external, t.internal, t.good_curves]
+                };
+                let bits =
+                    |v: &[Vec<f64>; 3]| -> Vec<u64> { v.iter().flatten().map(|x| x.to_bits()).collect() };
+                let baseline = bits(&with(Isa::Baseline));
+                // Only the instruction sets this CPU has are compared (`available` falls back).
+                for isa in Isa::ALL.into_iter().filter(|isa| isa.available() == *isa) {
+                    assert!(bits(&with(isa)) == baseline, "{isa:?} differs from the baseline");
+                }
+            }
+        }
     }
 
     #[test]
@@ -480,7 +636,7 @@ mod tests {
         k.outer_active = dense.propagator.outer_parts.iter().map(|w| k.pattern.gather(w)).collect();
         dense.external.fill(f64::NAN);
         let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
-        assert!(propagate_all(&mut dense, &a.problem, &unit, false, 1));
+        assert!(propagate_all(&mut dense, &a.problem, &unit, false, Run { threads: 1, isa: Isa::Baseline }));
         assert!(dense.external.iter().zip(&tube.external).all(|(d, t)| d.to_bits() == t.to_bits()));
     }
 
