@@ -11,7 +11,7 @@ use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{stable_order, Mat, Vector};
 use crate::reach::directions::search_unit_direction;
-use crate::reach::{compute_tube, ReachTube};
+use crate::reach::{compute_tubes, ReachTube, TubeJob};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
 
 /// Layout of the flat arrays of an [`AircraftReach`].
@@ -144,11 +144,9 @@ pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
 
 /// [`reach_report`] and the tubes behind it (for a certificate of the same tubes).
 pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachReport, Vec<ReachTube>)> {
-    let tubes = prepared
-        .aircraft
-        .iter()
-        .map(|a| compute_tube(&a.problem, &prepared.grid, &a.directions))
-        .collect::<Result<Vec<_>>>()?;
+    let jobs: Vec<TubeJob<'_>> =
+        prepared.aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
+    let tubes = compute_tubes(&jobs, &prepared.grid, true)?;
     Ok((report_of(prepared, &tubes, true)?, tubes))
 }
 
@@ -202,14 +200,20 @@ pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> 
 /// Packed shapes one after the other, unpacked to full column-major matrices.
 fn unpack_all(packed: &[f64], packing: &crate::reach::lanes::Packing) -> Vec<f64> {
     let mut out = Vec::with_capacity(packed.len() / packing.len().max(1) * packing.n * packing.n);
-    for shape in packed.chunks_exact(packing.len()) {
-        out.extend(packing.full_to_packed.iter().map(|&p| shape[p]));
-    }
+    unpack_shapes(packed, packing, &mut out);
     out
 }
 
+/// Appends the packed shapes in `packed`, one after the other, to `out` as full column-major
+/// matrices (the shapes of [`LAYOUT`]).
+pub fn unpack_shapes(packed: &[f64], packing: &crate::reach::lanes::Packing, out: &mut Vec<f64>) {
+    for shape in packed.chunks_exact(packing.len()) {
+        out.extend(packing.full_to_packed.iter().map(|&p| shape[p]));
+    }
+}
+
 /// [`aircraft_reach`] without the shapes and good curves (empty).
-fn aircraft_summary(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
+pub fn aircraft_summary(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
     let centers = world_centers(a, tube, times);
     AircraftReach {
         name: a.name.clone(),

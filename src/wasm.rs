@@ -12,8 +12,9 @@ use wasm_bindgen::JsCast;
 
 use crate::drawing::{draw, draw_tubes, AircraftDrawing, DrawingOptions, TubeArrays};
 use crate::error::{Error, ErrorCode};
+use crate::reach::lanes::Packing;
 use crate::reach::ReachTube;
-use crate::report::{aircraft_reach, report_of, AircraftReach};
+use crate::report::{aircraft_summary, report_of, unpack_shapes, AircraftReach};
 use crate::scenario::{parse_json, parse_scenario, prepare, PreparedAircraft, PreparedScenario, Scenario};
 use crate::solve::{certify, compute_outer_tubes, compute_tubes, solve as solve_core, Certificate};
 
@@ -100,38 +101,49 @@ fn get(target: &JsValue, key: &str) -> Result<JsValue, Error> {
     Reflect::get(target, &key.into()).map_err(|_| internal(format!("cannot read {key}")))
 }
 
-/// The bulk arrays of one aircraft's tube, moved out before serialising the rest.
-struct TubeBulk([Vec<f64>; 4]);
-
-impl TubeBulk {
-    const KEYS: [&'static str; 4] = ["centers", "goodCurves", "external", "internal"];
-
-    fn take(a: &mut AircraftReach) -> Self {
-        TubeBulk([
-            std::mem::take(&mut a.centers),
-            std::mem::take(&mut a.good_curves),
-            std::mem::take(&mut a.external),
-            std::mem::take(&mut a.internal),
-        ])
-    }
-
-    fn attach(&self, target: &JsValue) -> Result<(), Error> {
-        for (key, values) in Self::KEYS.iter().zip(&self.0) {
-            set(target, key, &Float64Array::from(values.as_slice()).into())?;
-        }
-        Ok(())
-    }
-}
-
-/// Aircraft tubes as a JS array, bulk numbers as `Float64Array`s.
-fn tubes_to_js(mut aircraft: Vec<AircraftReach>) -> Result<JsValue, Error> {
-    let arrays: Vec<TubeBulk> = aircraft.iter_mut().map(TubeBulk::take).collect();
+/// Aircraft reports as a JS array with their bulk numbers as `Float64Array`s: `centers` from
+/// the reports, good curves and shapes (full matrices, [`crate::report::LAYOUT`]) from `tubes`,
+/// or empty arrays without them.
+fn tubes_to_js(mut aircraft: Vec<AircraftReach>, tubes: Option<&[ReachTube]>) -> Result<JsValue, Error> {
+    let centers: Vec<Vec<f64>> = aircraft.iter_mut().map(|a| std::mem::take(&mut a.centers)).collect();
     let js = to_js(&aircraft)?;
     let list = Array::from(&js);
-    for (i, a) in arrays.iter().enumerate() {
-        a.attach(&list.get(i as u32))?;
+    for (i, centers) in centers.iter().enumerate() {
+        let target = list.get(i as u32);
+        let tube = tubes.and_then(|t| t.get(i));
+        let packing = tube.map(|t| &t.propagator.kernel.packing);
+        let good_curves = tube.map_or(&[][..], |t| t.good_curves.as_slice());
+        let unpacked = |shapes: Option<&[f64]>| match (shapes, packing) {
+            (Some(shapes), Some(packing)) => unpacked_to_js(shapes, packing),
+            _ => Float64Array::new_with_length(0),
+        };
+        set(&target, "centers", &Float64Array::from(centers.as_slice()).into())?;
+        set(&target, "goodCurves", &Float64Array::from(good_curves).into())?;
+        set(&target, "external", &unpacked(tube.map(|t| t.external.as_slice())).into())?;
+        set(&target, "internal", &unpacked(tube.map(|t| t.internal.as_slice())).into())?;
     }
     Ok(js)
+}
+
+/// Numbers unpacked per copy into JS in [`unpacked_to_js`]: large enough that the copies' cost
+/// is the bytes, small enough to stay in cache (256 KiB).
+const UNPACK_CHUNK: usize = 32_768;
+
+/// Packed shapes (a tube's storage) as one `Float64Array` of full matrices, unpacked a chunk at
+/// a time into a small buffer and copied from there: no second full-size array in wasm memory.
+fn unpacked_to_js(packed: &[f64], packing: &Packing) -> Float64Array {
+    let (np, nn) = (packing.len(), packing.n * packing.n);
+    let count = packed.len().checked_div(np).unwrap_or(0);
+    let out = Float64Array::new_with_length((count * nn) as u32);
+    let shapes_per_chunk = (UNPACK_CHUNK / nn.max(1)).max(1);
+    let mut buffer = Vec::with_capacity(shapes_per_chunk * nn);
+    for (c, shapes) in packed.chunks(shapes_per_chunk * np.max(1)).enumerate() {
+        buffer.clear();
+        unpack_shapes(shapes, packing, &mut buffer);
+        let at = (c * shapes_per_chunk * nn) as u32;
+        out.subarray(at, at + buffer.len() as u32).copy_from(&buffer);
+    }
+    out
 }
 
 /// Replaces the per-sample arrays of every certificate pair by `Float64Array`s.
@@ -229,8 +241,9 @@ fn reach_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
     let tubes = compute_tubes(&prepared, &prepared.aircraft)?;
-    let mut report = report_of(&prepared, &tubes, options.tubes.unwrap_or(true))?;
-    let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft))?;
+    let mut report = report_of(&prepared, &tubes, false)?;
+    let with_tubes = options.tubes.unwrap_or(true).then_some(tubes.as_slice());
+    let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft), with_tubes)?;
     let js = to_js(&report)?;
     set(&js, "aircraft", &aircraft)?;
     if options.certificate {
@@ -297,7 +310,10 @@ fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     };
     if with_tubes {
         let of = |aircraft: &[PreparedAircraft], tubes: &[ReachTube]| {
-            tubes_to_js(aircraft.iter().zip(tubes).map(|(a, t)| aircraft_reach(a, t, &times)).collect())
+            tubes_to_js(
+                aircraft.iter().zip(tubes).map(|(a, t)| aircraft_summary(a, t, &times)).collect(),
+                Some(tubes),
+            )
         };
         let tubes = Object::new();
         set(&tubes, "initial", &of(&prepared.aircraft, &run.initial_tubes)?)?;

@@ -207,7 +207,8 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 /// scenario's outer tubes (331,650 numbers each) took 0.79 ms on one thread and 1.3 ms on two
 /// (BENCHMARKS.md, 15:28 run), and its `solve`, which computes outer tubes every round,
 /// 109-117 ms on one thread against 117-138 ms on two. Its full tubes still gain
-/// (3.4 against 5.2 ms for the scenario).
+/// (3.4 against 5.2 ms for the scenario). Both aircraft's outer tubes together (663,300) do
+/// reach it: [`compute_tubes`] runs them on a thread each, which splits no tube.
 const PARALLEL_MIN_WORK: usize = 400_000;
 
 /// The work of a tube in the unit of [`PARALLEL_MIN_WORK`].
@@ -291,7 +292,8 @@ fn chunks_or_empty(v: &mut [f64], size: usize, count: usize) -> Vec<&mut [f64]> 
 /// else means 1). Unset: all the cores the process may use.
 pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
 
-/// How many threads to run `batches` on for a tube of `work` (see [`PARALLEL_MIN_WORK`]).
+/// How many threads to run `batches` on for `work` (of one tube or of several together; see
+/// [`PARALLEL_MIN_WORK`]).
 fn worker_threads(batches: usize, work: usize) -> usize {
     if cfg!(target_arch = "wasm32") || work < PARALLEL_MIN_WORK {
         return 1;
