@@ -7,6 +7,7 @@
 
 pub mod directions;
 pub mod grid;
+pub mod parallel;
 pub use reachguard_kernels::lanes;
 pub mod projection;
 pub mod propagator;

@@ -10,6 +10,7 @@
 use reachguard_kernels::batch::{propagate_batch_with, BatchOutput, Isa, Start, Steps};
 
 use super::lanes::{dot, least_lane_form, packed_quad_form, unpack, Packing, LANES};
+use super::parallel::map_in_parallel;
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
@@ -67,31 +68,21 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
     if threads <= 1 || jobs.len() < threads {
         return jobs.iter().map(|job| one(job, usize::MAX, Storage::default())).collect();
     }
-    // The storage is reserved here and only written by the threads: memory this thread's
-    // allocator has freed is reused, where a new thread's allocator would take (and fault in)
-    // fresh pages for every tube.
+    // The storage is reserved here and only written by the pool's threads: the tubes are freed
+    // by this thread, whose allocator then has the memory for the next call.
     let mut per_thread: Vec<Vec<(&TubeJob<'_>, Storage)>> = (0..threads).map(|_| Vec::new()).collect();
     for (i, job) in jobs.iter().enumerate() {
         per_thread[i % threads].push((job, Storage::reserve(job, grid, with_internal)));
     }
-    let one = &one;
-    let per_thread: Vec<Vec<Result<ReachTube>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = per_thread
-            .into_iter()
-            .map(|slot| {
-                scope.spawn(move || slot.into_iter().map(|(job, storage)| one(job, 1, storage)).collect())
-            })
-            .collect();
-        // A tube cannot panic (see `propagate_all`), so `join` only fails if that is wrong: its
-        // tubes are then reported as an error below rather than the panic propagated.
-        handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
+    let per_thread = map_in_parallel(per_thread, |slot| {
+        slot.into_iter().map(|(job, storage)| one(job, 1, storage)).collect::<Vec<_>>()
     });
     let mut per_thread: Vec<_> = per_thread.into_iter().map(Vec::into_iter).collect();
     (0..jobs.len())
         .map(|i| {
             per_thread[i % threads]
                 .next()
-                .unwrap_or_else(|| Err(Error::new(ErrorCode::Numerical, "a tube's thread stopped")))
+                .unwrap_or_else(|| Err(Error::new(ErrorCode::Numerical, "a tube was not computed")))
         })
         .collect()
 }
@@ -261,15 +252,8 @@ fn propagate_all(
     for (i, job) in jobs.into_iter().enumerate() {
         per_thread[i % threads].push(job);
     }
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = per_thread
-            .into_iter()
-            .map(|jobs| scope.spawn(move || jobs.into_iter().map(run).fold(true, |a, b| a & b)))
-            .collect();
-        // A batch cannot panic (no indexing depends on input values), so `join` only fails if
-        // that is wrong; count such a batch as not finite rather than propagate the panic.
-        handles.into_iter().map(|h| h.join().unwrap_or(false)).fold(true, |a, b| a & b)
-    })
+    let finite = map_in_parallel(per_thread, |jobs| jobs.into_iter().map(run).fold(true, |a, b| a & b));
+    finite.into_iter().fold(true, |a, b| a & b)
 }
 
 /// How [`propagate_all`] runs the batches: on how many threads, with which vector instructions
