@@ -58,10 +58,16 @@ def verdict(value, target) -> str:
     return "met" if value < target else f"missed ({value / target:.1f}x)"
 
 
-def machine_section(m) -> list[str]:
+def machine_section(m, native=None) -> list[str]:
     if not m:
         return ["Machine: not recorded."]
     peak = m.get("peakGflops", {})
+    isa = (native or {}).get("kernelIsa")
+    kernels = [
+        "",
+        f"The native tube kernels ran with `{isa}` (chosen at run time, `reachguard_kernels::batch::Isa`; "
+        "every choice gives the same bits); the wasm module uses `simd128`.",
+    ] if isa else []
     return [
         f"Machine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, {m.get('memoryGiB', '?')} GiB; "
         f"{m.get('rustc', '?')}; Node {m.get('node', '?')}; {m.get('chromium', '?')}; "
@@ -70,6 +76,7 @@ def machine_section(m) -> list[str]:
         f"Per-core ceilings used for the achieved rates: scalar code, one multiply and one add per "
         f"cycle at {m.get('ghz', '?')} GHz: **{peak.get('scalar', float('nan')):.1f} GFlop/s**; "
         f"the vector units ({m.get('vector', '?')}): {peak.get('vector', float('nan')):.0f} GFlop/s.",
+        *kernels,
     ]
 
 
@@ -96,8 +103,8 @@ def targets_section(native, wasm, page, m=None) -> list[str]:
     if f.get("reachGflops"):
         out += ["", f"The reach recursion of the quadrotor scenario does {f['reachFlops'] / 1e6:.1f} Mflop "
                 f"(counted per kernel in `examples/bench_suite.rs`) at **{f['reachGflops']:.2f} GFlop/s** "
-                f"on {(m or {}).get('cores', '?')} cores (natively a tube's batches of 8 directions share the "
-                "cores; wasm has one thread)."]
+                f"on {(m or {}).get('cores', '?')} cores (natively the two aircraft's tubes run on a thread "
+                "each; wasm has one thread)."]
     if f.get("reach"):
         out += [f"The paper's MATLAB run of the same reach sets took {PAPER_SECONDS:.0f} s (3.4 GHz): "
                 f"{PAPER_SECONDS * 1e3 / f['reach']['median']:,.0f}x the native median here."]
@@ -297,16 +304,18 @@ def cvxpy_section(cv, native) -> list[str]:
 
 NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 2026-12-16)
 
-- Reach (one thread, quadrotor): the lane kernels are nearly all of it. The internal
-  recursion's step (`Phi M`, `M' l`, the reflections) about 42%, the internal shapes `M M'` at
-  every sample 22%, writing the samples into the tube 11%, zeroing the tube's storage 9%,
-  `Phi X Phi'` on the external pattern 8%. The tube stores packed shapes (2 aircraft x 30
-  directions x 201 samples x 2 shapes x 55 doubles, 10.6 MB); the vector code is SSE2
-  (a build for this CPU's AVX-512 was 12% faster: the kernels wait on memory and latency more
-  than on arithmetic).
+- Reach (one thread, quadrotor): the lane kernels are nearly all of it, now compiled for
+  AVX-512F at run time (the same bits as SSE2 and wasm; 15-25% faster than SSE2 here). The
+  internal recursion's step (`Phi M`, `M' l`, the reflections) about a third, storing each
+  sample (with `M M'`, 12%) another third, the external step (`Phi X Phi'` on its pattern,
+  the weights) 14%, zeroing the tube's storage 9%. The kernels' multiply and add stay separate
+  (no FMA), so that native and wasm agree bit for bit: that halves the arithmetic rate the
+  vector units could give. The tube stores packed shapes (2 aircraft x 30 directions x 201
+  samples x 2 shapes x 55 doubles, 10.6 MB).
 - wasm: the module is built for size (opt-level "s", the kernels crate at 3) and with
   `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
-  into `Float64Array`s (19 MB): about a quarter of the call; the kernels about a third.
+  into `Float64Array`s (19 MB, V8 zero-fills them first): about a third of the call; the
+  kernels about 40%.
 - The page: the edit-to-redraw time is two web workers at once, one running `reach` with the
   drawings in the module (`tubes: false`, no shape crosses into JS), the other `certify` (outer
   tubes and the certificate); then transfer and drawing (about 10 ms). Timed after 5 untimed
@@ -338,7 +347,7 @@ def main() -> None:
         "sizes into `target/bench-quick/` and leaves this file alone). Timings are medians with "
         "min-max over the runs stated; ratios to peers come from the same run.",
         "",
-        *machine_section(machine),
+        *machine_section(machine, native),
         "",
         "## The targets of issues 2-5 (quadrotor scenario)",
         "",

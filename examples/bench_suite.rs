@@ -321,6 +321,7 @@ fn main() {
     let result = json!({
         "quick": options.quick,
         "seed": SEED,
+        "kernelIsa": format!("{:?}", reachguard_kernels::batch::Isa::detected()),
         "fixed": fixed(options.quick),
         "peerComparable": peer_comparable(options.quick),
         "scaling": scaling(options.quick, &options.out),
