@@ -111,22 +111,10 @@ impl Batch {
 }
 
 /// Runs the recursions (the internal one if `with_internal`) along the good curves starting at
-/// `directions` (at most [`LANES`]), writing every sample into `out`, with the widest vector
-/// instructions this CPU has ([`Isa::detected`]). Returns whether every stored value is finite.
-pub fn propagate_batch(
-    p: &StepMatrices,
-    start: Start<'_>,
-    steps: Steps,
-    directions: &[Vector],
-    out: &mut BatchOutput<'_>,
-    with_internal: bool,
-) -> bool {
-    propagate_batch_with(Isa::detected(), p, start, steps, directions, out, with_internal)
-}
-
-/// [`propagate_batch`] compiled for `isa`, which must be one this CPU has (else the baseline
-/// runs). Every `isa` gives the same bits: the kernels multiply and add separately (Rust never
-/// fuses them into FMAs), in the same order, only more lanes per instruction.
+/// `directions` (at most [`LANES`]), writing every sample into `out`, compiled for `isa`
+/// (callers pass [`Isa::detected`]; one this CPU lacks runs the baseline). Every `isa` gives
+/// the same bits: the kernels multiply and add separately (Rust never fuses them into FMAs), in
+/// the same order, only more lanes per instruction. Returns whether every stored value is finite.
 #[inline(never)]
 pub fn propagate_batch_with(
     isa: Isa,
@@ -159,7 +147,7 @@ pub fn propagate_batch_with(
     }
 }
 
-/// The arguments of [`propagate_batch`], passed as one to the per-ISA copies.
+/// The arguments of [`propagate_batch_with`], passed as one to the per-ISA copies.
 type Args<'a, 'b, 'c> = (&'a StepMatrices, Start<'a>, Steps, &'a [Vector], &'b mut BatchOutput<'c>, bool);
 
 /// The vector instruction sets the batch kernels are compiled for. In wasm and on other CPUs
