@@ -1,13 +1,37 @@
 //! Work split over threads: natively on a persistent pool (rayon's global one, a thread per
 //! core), in wasm one item after the other on the calling thread.
 //!
-//! A pool, not threads started per call: starting and joining a thread cost 50-70 us here, and
-//! a thread that exits hands its allocator's pages back, so the next tube fault them in again
-//! (58 page faults per quadrotor `solve`, most of them 2 MiB pages being cleared).
+//! A pool, not threads started per call: starting and joining a thread cost 50-70 us here.
+//! (It did not remove the page faults of a `solve`'s tube storage, about 60 per quadrotor
+//! `solve` with either: the allocator returns those pages whichever thread frees them.)
 
-/// `f` of every item, in order. Natively each item is a task of its own on the pool (the caller
-/// picks how many items, so how many threads, there are); in wasm they run in turn.
-pub fn map_in_parallel<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync + Send) -> Vec<T> {
+/// `f` of every item, in order, on at most `threads` threads: the items are cut into that many
+/// runs of consecutive items, each run a task of its own on the pool natively (so that no more
+/// than `threads` run at once). With one thread, or in wasm, they run in turn on this thread.
+pub fn map_on_threads<I: Send, T: Send>(
+    items: Vec<I>,
+    threads: usize,
+    f: impl Fn(I) -> T + Sync + Send,
+) -> Vec<T> {
+    if threads <= 1 || cfg!(target_arch = "wasm32") {
+        return items.into_iter().map(f).collect();
+    }
+    let per_run = items.len().div_ceil(threads).max(1);
+    let mut runs: Vec<Vec<I>> = Vec::with_capacity(threads);
+    for (i, item) in items.into_iter().enumerate() {
+        if i % per_run == 0 {
+            runs.push(Vec::with_capacity(per_run));
+        }
+        if let Some(run) = runs.last_mut() {
+            run.push(item);
+        }
+    }
+    let f = &f;
+    each_on_the_pool(runs, |run| run.into_iter().map(f).collect::<Vec<_>>()).into_iter().flatten().collect()
+}
+
+/// `f` of every item, in order, each item a task of its own on the pool (in wasm: in turn).
+fn each_on_the_pool<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync + Send) -> Vec<T> {
     #[cfg(not(target_arch = "wasm32"))]
     {
         use rayon::prelude::*;
@@ -24,13 +48,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn results_come_back_in_the_items_order() {
-        let items: Vec<usize> = (0..37).collect();
-        let squares = map_in_parallel(items, |i| {
-            // Uneven work, so that later items may finish first.
-            std::thread::sleep(std::time::Duration::from_micros(((37 - i) * 50) as u64));
-            i * i
-        });
-        assert_eq!(squares, (0..37).map(|i| i * i).collect::<Vec<_>>());
+    fn results_come_back_in_the_items_order_on_any_number_of_threads() {
+        for threads in [1, 2, 3, 8, 40] {
+            let items: Vec<usize> = (0..37).collect();
+            let squares = map_on_threads(items, threads, |i| {
+                // Uneven work, so that later items may finish first.
+                std::thread::sleep(std::time::Duration::from_micros(((37 - i) * 20) as u64));
+                i * i
+            });
+            assert_eq!(squares, (0..37).map(|i| i * i).collect::<Vec<_>>(), "{threads} threads");
+        }
     }
 }

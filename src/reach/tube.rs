@@ -10,7 +10,7 @@
 use reachguard_kernels::batch::{propagate_batch_with, BatchOutput, Isa, Start, Steps};
 
 use super::lanes::{dot, least_lane_form, packed_quad_form, unpack, Packing, LANES};
-use super::parallel::map_in_parallel;
+use super::parallel::map_on_threads;
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
@@ -70,21 +70,8 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
     }
     // The storage is reserved here and only written by the pool's threads: the tubes are freed
     // by this thread, whose allocator then has the memory for the next call.
-    let mut per_thread: Vec<Vec<(&TubeJob<'_>, Storage)>> = (0..threads).map(|_| Vec::new()).collect();
-    for (i, job) in jobs.iter().enumerate() {
-        per_thread[i % threads].push((job, Storage::reserve(job, grid, with_internal)));
-    }
-    let per_thread = map_in_parallel(per_thread, |slot| {
-        slot.into_iter().map(|(job, storage)| one(job, 1, storage)).collect::<Vec<_>>()
-    });
-    let mut per_thread: Vec<_> = per_thread.into_iter().map(Vec::into_iter).collect();
-    (0..jobs.len())
-        .map(|i| {
-            per_thread[i % threads]
-                .next()
-                .unwrap_or_else(|| Err(Error::new(ErrorCode::Numerical, "a tube was not computed")))
-        })
-        .collect()
+    let reserved: Vec<_> = jobs.iter().map(|job| (job, Storage::reserve(job, grid, with_internal))).collect();
+    map_on_threads(reserved, threads, |(job, storage)| one(job, 1, storage)).into_iter().collect()
 }
 
 /// `v` as `len` zeros (reusing its allocation when it is large enough).
@@ -192,9 +179,10 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 }
 
 /// Below this much work (stored numbers per kind, directions x samples x np, times
-/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all. A thread costs tens of
-/// microseconds to start (spawn and join: 50-70 us median here), and on a VM whose two vCPUs do
-/// not give twice the throughput, each thread of a small tube runs slower: the quadrotor
+/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all. Measured when threads
+/// were started per call (spawn and join: 50-70 us median here; they now come from a pool,
+/// `super::parallel`, and a lower threshold may pay), and on a VM whose two vCPUs do not give
+/// twice the throughput, each thread of a small tube ran slower: the quadrotor
 /// scenario's outer tubes (331,650 numbers each) took 0.79 ms on one thread and 1.3 ms on two
 /// (BENCHMARKS.md, 15:28 run), and its `solve`, which computes outer tubes every round,
 /// 109-117 ms on one thread against 117-138 ms on two. Its full tubes still gain
@@ -245,15 +233,7 @@ fn propagate_all(
     let run = |(directions, mut out): (&[Vector], BatchOutput<'_>)| {
         propagate_batch_with(isa, &p.kernel, start, steps, directions, &mut out, with_internal)
     };
-    if threads <= 1 {
-        return jobs.into_iter().map(run).fold(true, |a, b| a & b);
-    }
-    let mut per_thread: Vec<Vec<_>> = (0..threads).map(|_| Vec::new()).collect();
-    for (i, job) in jobs.into_iter().enumerate() {
-        per_thread[i % threads].push(job);
-    }
-    let finite = map_in_parallel(per_thread, |jobs| jobs.into_iter().map(run).fold(true, |a, b| a & b));
-    finite.into_iter().fold(true, |a, b| a & b)
+    map_on_threads(jobs, threads, run).into_iter().fold(true, |a, b| a & b)
 }
 
 /// How [`propagate_all`] runs the batches: on how many threads, with which vector instructions
