@@ -11,7 +11,7 @@ use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{stable_order, Mat, Vector};
 use crate::reach::directions::search_unit_direction;
-use crate::reach::{compute_tubes, ReachTube, TubeJob};
+use crate::reach::ReachTube;
 use crate::scenario::{PreparedAircraft, PreparedScenario};
 
 /// Layout of the flat arrays of an [`AircraftReach`].
@@ -144,9 +144,7 @@ pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
 
 /// [`reach_report`] and the tubes behind it (for a certificate of the same tubes).
 pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachReport, Vec<ReachTube>)> {
-    let jobs: Vec<TubeJob<'_>> =
-        prepared.aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
-    let tubes = compute_tubes(&jobs, &prepared.grid, true)?;
+    let tubes = crate::solve::compute_tubes(prepared, &prepared.aircraft)?;
     Ok((report_of(prepared, &tubes, true)?, tubes))
 }
 
