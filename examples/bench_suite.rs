@@ -131,7 +131,9 @@ fn tube_flops(prepared: &PreparedScenario) -> f64 {
 /// scenario (the Ellipsoidal Toolbox's `reach_ea` is external only), and the final stage
 /// programs of every method (cvxpy solves the same exported programs).
 fn peer_comparable(quick: bool) -> Value {
-    let runs = if quick { 1 } else { 15 };
+    // A tube takes about a millisecond and this VM's timings jump when its other vCPU is busy:
+    // more runs steady the median that the peer ratios use.
+    let runs = if quick { 1 } else { 61 };
     let mut out = serde_json::Map::new();
     for (key, name) in [("quadrotor", "quadrotor-pair"), ("fixedwing", "fixedwing-pair")] {
         let mut prepared = scenario_file(name);

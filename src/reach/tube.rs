@@ -179,16 +179,15 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 }
 
 /// Below this much work (stored numbers per kind, directions x samples x np, times
-/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all. Measured when threads
-/// were started per call (spawn and join: 50-70 us median here; they now come from a pool,
-/// `super::parallel`, and a lower threshold may pay), and on a VM whose two vCPUs do not give
-/// twice the throughput, each thread of a small tube ran slower: the quadrotor
-/// scenario's outer tubes (331,650 numbers each) took 0.79 ms on one thread and 1.3 ms on two
-/// (BENCHMARKS.md, 15:28 run), and its `solve`, which computes outer tubes every round,
-/// 109-117 ms on one thread against 117-138 ms on two. Its full tubes still gain
-/// (3.4 against 5.2 ms for the scenario). Both aircraft's outer tubes together (663,300) do
-/// reach it: [`compute_tubes`] runs them on a thread each, which splits no tube.
-const PARALLEL_MIN_WORK: usize = 400_000;
+/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all: under it, handing
+/// batches to the pool (`super::parallel`) costs about what the second thread saves. With the
+/// pool, the quadrotor scenario's outer tube (331,650 numbers) took 0.52-0.64 ms on two threads
+/// against 0.61-0.64 ms on one, and the fixed-wing's (189,630) 1.03-1.18 against 1.39-1.50 ms
+/// (medians of 15 runs, alternating builds; on this 2-vCPU VM the two-thread times spread
+/// more, up to 1.1 ms, when the other vCPU is busy). With threads started per call the
+/// threshold was 400,000. Several aircraft's tubes together go to [`compute_tubes`], which runs
+/// whole tubes per thread when there are enough of them.
+const PARALLEL_MIN_WORK: usize = 100_000;
 
 /// The work of a tube in the unit of [`PARALLEL_MIN_WORK`].
 fn tube_work(n: usize, directions: usize, grid: &TimeGrid, with_internal: bool) -> usize {
