@@ -20,6 +20,7 @@ use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
+use crate::reach::parallel::{join, map_on_threads, thread_limit};
 use crate::reach::{ReachTube, TubeJob};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
@@ -215,7 +216,17 @@ pub fn certify(
     separation: f64,
     hints: &[Hint],
 ) -> Result<Certificate> {
-    let worlds: Vec<WorldTube<'_>> = aircraft.iter().zip(tubes).map(|(a, t)| WorldTube::new(a, t)).collect();
+    certify_worlds(&world_tubes(aircraft, tubes), separation, hints)
+}
+
+/// Every aircraft's tube in world coordinates with its interval bound, one aircraft per thread.
+pub fn world_tubes<'a>(aircraft: &'a [PreparedAircraft], tubes: &'a [ReachTube]) -> Vec<WorldTube<'a>> {
+    let pairs: Vec<_> = aircraft.iter().zip(tubes).collect();
+    map_on_threads(pairs, thread_limit(), |(a, t)| WorldTube::new(a, t))
+}
+
+/// [`certify`] of tubes already in world coordinates.
+pub fn certify_worlds(worlds: &[WorldTube<'_>], separation: f64, hints: &[Hint]) -> Result<Certificate> {
     let mut pairs = Vec::new();
     for i in 0..worlds.len() {
         for j in i + 1..worlds.len() {
@@ -266,20 +277,24 @@ impl<'a> Planner<'a> {
     }
 
     fn add(&mut self, c: Constraint) -> Result<()> {
-        self.part_one_rows.push(part_one_row(self.prepared, self.tubes, self.encounter, &c)?);
-        self.part_two_supports.push(part_two_support(self.prepared, self.encounter, &c)?);
+        let (prepared, tubes, encounter) = (self.prepared, self.tubes, self.encounter);
+        let (row, support) = join(
+            || part_one_row(prepared, tubes, encounter, &c),
+            || part_two_support(prepared, encounter, &c),
+        );
+        self.part_one_rows.push(row?);
+        self.part_two_supports.push(support?);
         self.constraints.push(c);
         Ok(())
     }
 
     /// Raises each constraint's allowance to the interval growth of `tubes` along it (never
     /// lowers it, so the rounds cannot cycle).
-    fn update_allowances(&mut self, aircraft: &[PreparedAircraft], tubes: &[ReachTube]) {
-        let (b, a) = (self.encounter.yielding, self.encounter.other);
-        let worlds = [WorldTube::new(&aircraft[b], &tubes[b]), WorldTube::new(&aircraft[a], &tubes[a])];
+    fn update_allowances(&mut self, worlds: &[WorldTube<'_>]) {
+        let (b, a) = (&worlds[self.encounter.yielding], &worlds[self.encounter.other]);
         for c in &mut self.constraints {
             let l = Vector::from_column_slice(&c.direction);
-            let growth = worlds[0].growth(&l, c.sample) + worlds[1].growth(&(-&l), c.sample);
+            let growth = b.growth(&l, c.sample) + a.growth(&(-&l), c.sample);
             c.allowance = c.allowance.max(growth);
         }
     }
@@ -438,9 +453,10 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
             return Ok(Round { synthesis, certificate: None, tubes: None, rounds });
         };
         let tubes = compute_outer_tubes(prepared, finals)?;
-        let certificate = certify(finals, &tubes, separation, &planner.hints())?;
+        let worlds = world_tubes(finals, &tubes);
+        let certificate = certify_worlds(&worlds, separation, &planner.hints())?;
         let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
-        planner.update_allowances(finals, &tubes);
+        planner.update_allowances(&worlds);
         let raised =
             planner.constraints.iter().zip(&before).any(|(c, b)| c.allowance > *b * (1.0 + 1e-9) + 1e-12);
         if certificate.certified || rounds >= MAX_ROUNDS {

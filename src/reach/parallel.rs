@@ -5,6 +5,34 @@
 //! (It did not remove the page faults of a `solve`'s tube storage, about 60 per quadrotor
 //! `solve` with either: the allocator returns those pages whichever thread frees them.)
 
+/// Environment variable capping the threads natively (a positive integer; anything else means
+/// 1). Unset: all the cores the process may use.
+pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
+
+/// The most threads work may use: the cores the process may use, capped by
+/// [`THREADS_VARIABLE`]; 1 in wasm.
+pub fn thread_limit() -> usize {
+    if cfg!(target_arch = "wasm32") {
+        return 1;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = match std::env::var(THREADS_VARIABLE) {
+        Ok(text) => text.trim().parse::<usize>().ok().filter(|&t| t > 0).unwrap_or(1),
+        Err(_) => cores,
+    };
+    cores.min(cap)
+}
+
+/// `(a(), b())`, the two at once on the pool when [`thread_limit`] allows two threads, else in
+/// turn on this thread.
+pub fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    #[cfg(not(target_arch = "wasm32"))]
+    if thread_limit() > 1 {
+        return rayon::join(a, b);
+    }
+    (a(), b())
+}
+
 /// `f` of every item, in order, on at most `threads` threads: the items are cut into that many
 /// runs of consecutive items, each run a task of its own on the pool natively (so that no more
 /// than `threads` run at once). With one thread, or in wasm, they run in turn on this thread.
@@ -58,5 +86,11 @@ mod tests {
             });
             assert_eq!(squares, (0..37).map(|i| i * i).collect::<Vec<_>>(), "{threads} threads");
         }
+    }
+
+    #[test]
+    fn join_returns_both_results_in_their_places() {
+        let (a, b) = join(|| (0..1000u64).sum::<u64>(), || "second");
+        assert_eq!((a, b), (499_500, "second"));
     }
 }

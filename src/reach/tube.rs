@@ -10,7 +10,7 @@
 use reachguard_kernels::batch::{propagate_batch_with, BatchOutput, Isa, Start, Steps};
 
 use super::lanes::{dot, least_lane_form, packed_quad_form, unpack, Packing, LANES};
-use super::parallel::map_on_threads;
+use super::parallel::{map_on_threads, thread_limit};
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
@@ -251,9 +251,8 @@ fn chunks_or_empty(v: &mut [f64], size: usize, count: usize) -> Vec<&mut [f64]> 
     v.chunks_mut(size).collect()
 }
 
-/// Environment variable capping the threads of one tube natively (a positive integer; anything
-/// else means 1). Unset: all the cores the process may use.
-pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
+/// Environment variable capping the threads natively (see [`thread_limit`]).
+pub use super::parallel::THREADS_VARIABLE;
 
 /// How many threads to run `batches` on for `work` (of one tube or of several together; see
 /// [`PARALLEL_MIN_WORK`]).
@@ -261,12 +260,7 @@ fn worker_threads(batches: usize, work: usize) -> usize {
     if cfg!(target_arch = "wasm32") || work < PARALLEL_MIN_WORK {
         return 1;
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let cap = match std::env::var(THREADS_VARIABLE) {
-        Ok(text) => text.trim().parse::<usize>().ok().filter(|&t| t > 0).unwrap_or(1),
-        Err(_) => cores,
-    };
-    cores.min(cap).min(batches)
+    thread_limit().min(batches)
 }
 
 /// The external ellipsoids of one tube at one sample, projected on position (`p x p` blocks,

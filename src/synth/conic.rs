@@ -205,20 +205,23 @@ impl ConicProgram {
         self.blocks.iter().map(|b| (b.name, b.cone, b.rows.len())).collect()
     }
 
-    /// Solves with Clarabel. Clarabel's equilibration (row and column scaling) helps some of
-    /// the synthesis programs and stalls others (seen on both scenarios, with Clarabel's Python
-    /// build on real LAPACK as well), so a solve that ends neither solved nor infeasible is run
-    /// once more without it, and the better of the two answers is returned.
+    /// Solves with Clarabel, trying the [`SOLVE_LADDER`] in order until one answer is solved or
+    /// infeasible, and returning the best of those tried.
     pub fn solve(&self) -> Result<ConicSolution> {
-        let first = self.solve_with(true)?;
-        if first.status == SolveStatus::Solved || first.status.is_infeasible() {
-            return Ok(first);
+        let mut best: Option<ConicSolution> = None;
+        for &options in SOLVE_LADDER {
+            let answer = self.solve_with(options)?;
+            if answer.status == SolveStatus::Solved || answer.status.is_infeasible() {
+                return Ok(answer);
+            }
+            if best.as_ref().is_none_or(|b| rank(answer.status) < rank(b.status)) {
+                best = Some(answer);
+            }
         }
-        let second = self.solve_with(false)?;
-        Ok(if rank(second.status) < rank(first.status) { second } else { first })
+        best.ok_or_else(|| Error::new(ErrorCode::Numerical, "no conic solve was run"))
     }
 
-    fn solve_with(&self, equilibrate: bool) -> Result<ConicSolution> {
+    fn solve_with(&self, options: SolveOptions) -> Result<ConicSolution> {
         let n = self.variable_count;
         let mut q = vec![0.0; n];
         for &(v, c) in &self.objective {
@@ -233,7 +236,8 @@ impl ConicProgram {
             tol_gap_abs: TOLERANCE,
             tol_gap_rel: TOLERANCE,
             tol_feas: TOLERANCE,
-            equilibrate_enable: equilibrate,
+            equilibrate_enable: options.equilibrate,
+            iterative_refinement_enable: options.refine,
             // The PSD blocks are small (at most 2m + 1); splitting them buys nothing and its
             // completion step cost accuracy in tests.
             chordal_decomposition_enable: false,
@@ -276,6 +280,29 @@ impl ConicProgram {
         (CscMatrix::new(b.len(), self.variable_count, colptr, rowval, nzval), b)
     }
 }
+
+/// How one Clarabel run is set up.
+#[derive(Debug, Clone, Copy)]
+struct SolveOptions {
+    /// Row and column scaling of the data.
+    equilibrate: bool,
+    /// Iterative refinement of every KKT solve.
+    refine: bool,
+}
+
+/// The runs [`ConicProgram::solve`] tries, in order.
+///
+/// First without iterative refinement: on the synthesis programs it takes about half of
+/// Clarabel's time (a quadrotor Part II: 3.5 against 7.2 ms, 19 against 20 iterations), and a
+/// status of solved or infeasible is still Clarabel's check of the unregularised residuals, so
+/// it can be trusted as is. Where that run ends otherwise, Clarabel's defaults (refinement on).
+/// Then without equilibration: it helps some of the synthesis programs and stalls others (seen
+/// on both scenarios, with Clarabel's Python build on real LAPACK as well).
+const SOLVE_LADDER: &[SolveOptions] = &[
+    SolveOptions { equilibrate: true, refine: false },
+    SolveOptions { equilibrate: true, refine: true },
+    SolveOptions { equilibrate: false, refine: true },
+];
 
 /// Preference between two answers: lower is better.
 fn rank(status: SolveStatus) -> u8 {
