@@ -15,7 +15,10 @@ pub fn thread_limit() -> usize {
     if cfg!(target_arch = "wasm32") {
         return 1;
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // Asked once: the standard library reads the cgroup quota files on every call (about 1% of
+    // a `solve`, which asks some twenty times).
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let cap = match std::env::var(THREADS_VARIABLE) {
         Ok(text) => text.trim().parse::<usize>().ok().filter(|&t| t > 0).unwrap_or(1),
         Err(_) => cores,
