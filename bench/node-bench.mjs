@@ -19,10 +19,13 @@ const wasm = readFileSync(join(repo, "pkg", "reachguard_bg.wasm"));
 const result = {
   node: process.version,
   reach: timeCalls(() => reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
+  // What the page asks for (its drawings aside): the tubes computed and summarised, not turned
+  // into JS arrays; the difference to `reach` is the cost of those 19 MB.
+  reachWithoutTubes: timeCalls(() => reach(scenario, { tubes: false }), 3, quick ? 1 : 30),
   reachWithCertificate: timeCalls(() => reach(scenario, { certificate: true }), 1, quick ? 1 : 10),
   solve: timeCalls(() => solve(scenario), 1, quick ? 1 : 7),
   wasmBytes: wasm.length,
   wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };
 if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
-console.log(`wasm (Node ${result.node}): reach ${result.reach.median.toFixed(1)} ms, with certificate ${result.reachWithCertificate.median.toFixed(1)} ms, solve ${result.solve.median.toFixed(1)} ms; ${result.wasmBytes} bytes (${result.wasmGzipBytes} gzipped)`);
+console.log(`wasm (Node ${result.node}): reach ${result.reach.median.toFixed(1)} ms (without the tubes as arrays ${result.reachWithoutTubes.median.toFixed(1)} ms), with certificate ${result.reachWithCertificate.median.toFixed(1)} ms, solve ${result.solve.median.toFixed(1)} ms; ${result.wasmBytes} bytes (${result.wasmGzipBytes} gzipped)`);

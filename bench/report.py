@@ -86,6 +86,7 @@ def targets_section(native, wasm, page, m=None) -> list[str]:
         ("reach, quadrotor scenario, native (2 aircraft, 30 directions, 200 samples)", f.get("reach"), TARGETS["reach_native"]),
         ("reach, same, native, one thread (`REACHGUARD_THREADS=1`)", f.get("reachOneThread"), TARGETS["reach_native"]),
         ("reach, same, wasm in Node (result into typed arrays included)", (wasm or {}).get("reach"), TARGETS["reach_wasm"]),
+        ("reach, same, wasm in Node, `tubes: false` (computed and summarised, no shapes into JS arrays)", (wasm or {}).get("reachWithoutTubes"), None),
         ("solve, whole pipeline, native", f.get("solve"), TARGETS["solve_native"]),
         ("solve, whole pipeline, wasm in Node", (wasm or {}).get("solve"), TARGETS["solve_wasm"]),
         ("Part I at (tau, l*), native (Clarabel)", f.get("partOne"), TARGETS["part_one"]),
