@@ -61,12 +61,28 @@ pub fn map_on_threads<I: Send, T: Send>(
     each_on_the_pool(runs, |run| run.into_iter().map(f).collect::<Vec<_>>()).into_iter().flatten().collect()
 }
 
-/// `f` of every item, in order, each item a task of its own on the pool (in wasm: in turn).
+/// `f` of every item, in order: the first on the calling thread, each other one a task of its
+/// own on the pool (in wasm: all in turn). The calling thread works instead of sleeping until
+/// the pool is done (`rayon::in_place_scope`): the quadrotor scenario's reach took 1.83-1.92 ms
+/// against 1.90-2.6 ms with every item on the pool, its `solve` 76-79 against 82-90 ms (three
+/// alternating runs).
 fn each_on_the_pool<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync + Send) -> Vec<T> {
     #[cfg(not(target_arch = "wasm32"))]
     {
-        use rayon::prelude::*;
-        items.into_par_iter().with_max_len(1).map(f).collect()
+        let mut slots: Vec<Option<T>> = items.iter().map(|_| None).collect();
+        let f = &f;
+        rayon::in_place_scope(|scope| {
+            let mut pairs = items.into_iter().zip(slots.iter_mut());
+            let here = pairs.next();
+            for (item, slot) in pairs {
+                scope.spawn(move |_| *slot = Some(f(item)));
+            }
+            if let Some((item, slot)) = here {
+                *slot = Some(f(item));
+            }
+        });
+        // Every slot is filled once the scope has ended (a task that panicked re-raises here).
+        slots.into_iter().flatten().collect()
     }
     #[cfg(target_arch = "wasm32")]
     {

@@ -179,15 +179,13 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 }
 
 /// Below this much work (stored numbers per kind, directions x samples x np, times
-/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all: under it, handing
-/// batches to the pool (`super::parallel`) costs about what the second thread saves. With the
-/// pool, the quadrotor scenario's outer tube (331,650 numbers) took 0.52-0.64 ms on two threads
-/// against 0.61-0.64 ms on one, and the fixed-wing's (189,630) 1.03-1.18 against 1.39-1.50 ms
-/// (medians of 15 runs, alternating builds; on this 2-vCPU VM the two-thread times spread
-/// more, up to 1.1 ms, when the other vCPU is busy). With threads started per call the
-/// threshold was 400,000. Several aircraft's tubes together go to [`compute_tubes`], which runs
-/// whole tubes per thread when there are enough of them.
-const PARALLEL_MIN_WORK: usize = 100_000;
+/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all: on this 2-vCPU VM a
+/// second thread did not reliably pay for smaller tubes. The quadrotor scenario's outer tube
+/// (331,650 numbers) took 0.69 ms on one thread and 1.09 ms (0.54-1.31) on two, with the pool,
+/// in the 20:41 UTC benchmark run (the fixed-wing's, 189,630, gained: 1.49 against 0.94 ms);
+/// alternating builds gave 0.55-0.78 against 0.65-0.69 ms. Several aircraft's tubes together go
+/// to [`compute_tubes`], which runs whole tubes per thread when there are enough of them.
+const PARALLEL_MIN_WORK: usize = 400_000;
 
 /// The work of a tube in the unit of [`PARALLEL_MIN_WORK`].
 fn tube_work(n: usize, directions: usize, grid: &TimeGrid, with_internal: bool) -> usize {
