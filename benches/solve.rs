@@ -6,7 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use reachguard::scenario::{parse_scenario, prepare, PreparedScenario};
-use reachguard::solve::{certify, compute_tubes, solve};
+use reachguard::solve::{certify, compute_tubes, solve_with, InitialTubes};
 use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 
@@ -26,7 +26,7 @@ fn synthesis(c: &mut Criterion) {
     let mut group = c.benchmark_group("quadrotor-pair");
     group.sample_size(10);
     group.bench_function("solve (whole pipeline)", |b| {
-        b.iter(|| std::hint::black_box(solve(&prepared).expect("solve")))
+        b.iter(|| std::hint::black_box(solve_with(&prepared, InitialTubes::Outer).expect("solve")))
     });
     let tubes = compute_tubes(&prepared, &prepared.aircraft).expect("tubes");
     let encounter = find_encounter(&prepared, &tubes).expect("encounter");

@@ -17,7 +17,7 @@ use reachguard::linalg::Mat;
 use reachguard::reach::directions::SplitMix64;
 use reachguard::reach::{compute_outer_tube, compute_tube};
 use reachguard::scenario::{parse_scenario, prepare, PreparedScenario, SynthesisMethod};
-use reachguard::solve::{certify, compute_tubes, solve};
+use reachguard::solve::{certify, compute_tubes, solve, solve_with, InitialTubes};
 use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 use serde_json::{json, Value};
@@ -184,7 +184,9 @@ fn fixed(quick: bool) -> Value {
         "reachGflops": flops / (reach["median"].as_f64().unwrap() * 1e6),
         "certify": time_ms(runs, || certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[]).unwrap()),
         "partOne": time_ms(if quick { 1 } else { 50 }, || stage.solve().unwrap()),
-        "solve": time_ms(if quick { 1 } else { 7 }, || solve(&prepared).unwrap()),
+        // What `reachguard solve` and the JS `solve(scenario)` run: no internal approximations
+        // of the initial tubes, which only a display needs.
+        "solve": time_ms(if quick { 1 } else { 7 }, || solve_with(&prepared, InitialTubes::Outer).unwrap()),
     })
 }
 

@@ -178,7 +178,7 @@ pub struct SolveRun {
     pub report: SolveReport,
     /// The stages of the reported attempt.
     pub stages: Vec<StageRecord>,
-    /// The tubes of the original control sets.
+    /// The tubes of the original control sets (outer only from [`InitialTubes::Outer`]).
     pub initial_tubes: Vec<ReachTube>,
     /// The aircraft with their synthesised control sets and their outer tubes (no internal
     /// approximations: see [`compute_outer_tubes`]; [`compute_tubes`] gives full ones), if
@@ -472,11 +472,25 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
     }
 }
 
-/// Runs the whole pipeline on a two-aircraft scenario.
+/// Which initial tubes [`solve_with`] hands back in [`SolveRun::initial_tubes`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialTubes {
+    /// Outer only: all that the pipeline uses, at about half the work (the report is the same).
+    Outer,
+    /// With their internal approximations too, for display.
+    Full,
+}
+
+/// Runs the whole pipeline on a two-aircraft scenario, handing back full initial tubes.
 pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
+    solve_with(prepared, InitialTubes::Full)
+}
+
+/// Runs the whole pipeline on a two-aircraft scenario.
+pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> Result<SolveRun> {
     let options = &prepared.scenario.synthesis;
     let separation = prepared.scenario.separation;
-    let tubes = compute_tubes(prepared, &prepared.aircraft)?;
+    let tubes = tubes_of(prepared, &prepared.aircraft, initial_tubes == InitialTubes::Full)?;
     let initial = certify(&prepared.aircraft, &tubes, separation, &[])?;
     let encounter = find_encounter(prepared, &tubes)?;
     let mut planner = Planner::new(prepared, &tubes, &encounter)?;

@@ -16,7 +16,9 @@ use crate::reach::lanes::Packing;
 use crate::reach::ReachTube;
 use crate::report::{aircraft_summary, report_of, unpack_shapes, AircraftReach};
 use crate::scenario::{parse_json, parse_scenario, prepare, PreparedAircraft, PreparedScenario, Scenario};
-use crate::solve::{certify, compute_outer_tubes, compute_tubes, solve as solve_core, Certificate};
+use crate::solve::{
+    certify, compute_outer_tubes, compute_tubes, solve_with as solve_core, Certificate, InitialTubes,
+};
 
 #[wasm_bindgen(typescript_custom_section)]
 const TYPES: &'static str = include_str!("wasm_types.d.ts");
@@ -292,7 +294,8 @@ pub fn solve(
 fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
-    let run = solve_core(&prepared)?;
+    let shown = options.tubes.unwrap_or(false) || !options.draw.is_empty();
+    let run = solve_core(&prepared, if shown { InitialTubes::Full } else { InitialTubes::Outer })?;
     let js = to_js(&run.report)?;
     certificate_arrays_to_js(&get(&js, "initial")?, &run.report.initial.pairs)?;
     if let Some(c) = &run.report.final_certificate {

@@ -8,7 +8,7 @@
 mod common;
 
 use reachguard::scenario::{parse_scenario, prepare, SynthesisMethod};
-use reachguard::solve::{solve, SolveOutcome, SolveRun};
+use reachguard::solve::{solve, solve_with, InitialTubes, SolveOutcome, SolveRun};
 use reachguard::synth::stage::StageProblem;
 use reachguard::synth::SolveStatus;
 use reachguard::ErrorCode;
@@ -171,5 +171,20 @@ fn a_pareto_sweep_trades_margin_for_volume() {
         // Smaller k: the yielding aircraft gives up volume for margin.
         assert!(w[1].part_one.margin >= w[0].part_one.margin - 1e-7, "{:?}", points);
         assert!(w[1].part_one.log_det <= w[0].part_one.log_det + 1e-7, "{:?}", points);
+    }
+}
+
+#[test]
+fn outer_initial_tubes_give_the_same_report_at_less_work() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/fixedwing-pair.json"))
+        .unwrap();
+    let prepared = prepare(&parse_scenario(&text).unwrap()).unwrap();
+    let full = solve_with(&prepared, InitialTubes::Full).unwrap();
+    let outer = solve_with(&prepared, InitialTubes::Outer).unwrap();
+    let json = |run: &SolveRun| serde_json::to_string(&run.report).unwrap();
+    assert_eq!(json(&full), json(&outer));
+    for (f, o) in full.initial_tubes.iter().zip(&outer.initial_tubes) {
+        assert!(!f.internal.is_empty() && o.internal.is_empty());
+        assert_eq!(f.external, o.external);
     }
 }

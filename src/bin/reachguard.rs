@@ -17,7 +17,7 @@ use std::process::ExitCode;
 use reachguard::drawing::{draw_tubes, DrawingOptions};
 use reachguard::report::{reach_report, report_of, ReachReport};
 use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
-use reachguard::solve::{certify, compute_tubes, solve, SolveReport};
+use reachguard::solve::{certify, compute_tubes, solve, solve_with, InitialTubes, SolveReport};
 use reachguard::{Error, ErrorCode};
 
 /// Freed memory stays with the process for the next computation (Cargo.toml says why).
@@ -70,7 +70,8 @@ fn run(args: &[String]) -> Result<(), Error> {
         }
         Some("solve") => {
             let scenario = scenario_with_flags(args.get(1).ok_or_else(usage)?, args)?;
-            let run = solve(&prepare(&scenario)?)?;
+            // The report and the exported programs need no internal approximations.
+            let run = solve_with(&prepare(&scenario)?, InitialTubes::Outer)?;
             if let Some(path) = flag_value(args, "--export-problems") {
                 let stages: Vec<_> =
                     run.stages.iter().map(|s| s.problem.export(s.stage, &s.aircraft, &s.outcome)).collect();
