@@ -7,6 +7,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use reachguard::scenario::{parse_scenario, prepare, PreparedScenario};
 use reachguard::solve::{certify, compute_tubes, solve_with, InitialTubes};
+use reachguard::synth::data::QuadratureCache;
 use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 
@@ -33,9 +34,15 @@ fn synthesis(c: &mut Criterion) {
     let at_tau = Constraint { sample: encounter.sample, direction: encounter.l_star.clone(), allowance: 0.0 };
     let method = prepared.scenario.synthesis.method;
     group.bench_function("part I data (support data at tau)", |b| {
-        b.iter(|| std::hint::black_box(part_one_row(&prepared, &tubes, &encounter, &at_tau).expect("row")))
+        b.iter(|| {
+            std::hint::black_box(
+                part_one_row(&prepared, &tubes, &encounter, &at_tau, &mut QuadratureCache::default())
+                    .expect("row"),
+            )
+        })
     });
-    let row = part_one_row(&prepared, &tubes, &encounter, &at_tau).expect("row");
+    let row =
+        part_one_row(&prepared, &tubes, &encounter, &at_tau, &mut QuadratureCache::default()).expect("row");
     let stage = part_one(method, prepared.scenario.synthesis.k, vec![row]);
     group.bench_function("part I solve (Clarabel, tau only)", |b| {
         b.iter(|| std::hint::black_box(stage.solve().expect("solve")))

@@ -18,6 +18,7 @@ use reachguard::reach::directions::SplitMix64;
 use reachguard::reach::{compute_outer_tube, compute_tube};
 use reachguard::scenario::{parse_scenario, prepare, PreparedScenario, SynthesisMethod};
 use reachguard::solve::{certify, compute_tubes, solve, solve_with, InitialTubes};
+use reachguard::synth::data::QuadratureCache;
 use reachguard::synth::encounter::find_encounter;
 use reachguard::synth::two_stage::{part_one, part_one_row, Constraint};
 use serde_json::{json, Value};
@@ -171,7 +172,7 @@ fn fixed(quick: bool) -> Value {
     let tubes = compute_tubes(&prepared, &prepared.aircraft).unwrap();
     let encounter = find_encounter(&prepared, &tubes).unwrap();
     let at_tau = Constraint { sample: encounter.sample, direction: encounter.l_star.clone(), allowance: 0.0 };
-    let row = part_one_row(&prepared, &tubes, &encounter, &at_tau).unwrap();
+    let row = part_one_row(&prepared, &tubes, &encounter, &at_tau, &mut QuadratureCache::default()).unwrap();
     let stage = part_one(prepared.scenario.synthesis.method, prepared.scenario.synthesis.k, vec![row]);
     let reach = time_ms(runs, || compute_tubes(&prepared, &prepared.aircraft).unwrap());
     let flops = tube_flops(&prepared);

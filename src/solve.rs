@@ -24,6 +24,7 @@ use crate::reach::parallel::{join, map_on_threads, thread_limit};
 use crate::reach::{ReachTube, TubeJob};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
+use crate::synth::data::QuadratureCache;
 use crate::synth::encounter::{find_encounter, Encounter};
 use crate::synth::stage::MarginRow;
 use crate::synth::two_stage::{
@@ -247,6 +248,10 @@ struct Planner<'a> {
     constraints: Vec<Constraint>,
     part_one_rows: Vec<MarginRow>,
     part_two_supports: Vec<SupportData>,
+    /// The quadratures of the yielding aircraft's support data (Part I rows).
+    yielding_quadratures: QuadratureCache,
+    /// The quadratures of the other aircraft's support data (Part II).
+    other_quadratures: QuadratureCache,
 }
 
 /// One round's synthesis (both stages) without verification.
@@ -267,6 +272,8 @@ impl<'a> Planner<'a> {
             constraints: Vec::new(),
             part_one_rows: Vec::new(),
             part_two_supports: Vec::new(),
+            yielding_quadratures: QuadratureCache::default(),
+            other_quadratures: QuadratureCache::default(),
         };
         let first =
             Constraint { sample: encounter.sample, direction: encounter.l_star.clone(), allowance: 0.0 };
@@ -278,9 +285,10 @@ impl<'a> Planner<'a> {
 
     fn add(&mut self, c: Constraint) -> Result<()> {
         let (prepared, tubes, encounter) = (self.prepared, self.tubes, self.encounter);
+        let (yielding, other) = (&mut self.yielding_quadratures, &mut self.other_quadratures);
         let (row, support) = join(
-            || part_one_row(prepared, tubes, encounter, &c),
-            || part_two_support(prepared, encounter, &c),
+            || part_one_row(prepared, tubes, encounter, &c, yielding),
+            || part_two_support(prepared, encounter, &c, other),
         );
         self.part_one_rows.push(row?);
         self.part_two_supports.push(support?);

@@ -96,14 +96,61 @@ impl SupportData {
 /// Support data of `problem`'s reach set along `l` at `tau = steps * h`. The control is channel
 /// 0; disturbance channels do not depend on the new control set and go into `constant`.
 pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
-    support_data_with(problem, l, h, steps, true)
+    support_data_with(problem, l, h, steps, Some(&mut QuadratureCache::default()))
+}
+
+/// [`support_data`] with the quadrature's evaluators kept in `cache` between calls (the same
+/// numbers).
+pub fn support_data_cached(
+    problem: &ReachProblem,
+    l: &Vector,
+    h: f64,
+    steps: usize,
+    cache: &mut QuadratureCache,
+) -> Result<SupportData> {
+    support_data_with(problem, l, h, steps, Some(cache))
+}
+
+/// The exact-support evaluators of the quadratures of `int |g|`, kept between calls of
+/// [`support_data_cached`]: one per input channel and step. Their node matrices (sixteen
+/// matrix exponentials per bisection depth) depend on neither `l` nor `tau`; built afresh for
+/// every constraint they took about 5% of a quadrotor `solve`. An evaluator is used only for
+/// the very `A`, `B_i`, `P_i` and step it was built for.
+#[derive(Debug, Clone, Default)]
+pub struct QuadratureCache {
+    evaluators: Vec<CachedEvaluator>,
+}
+
+#[derive(Debug, Clone)]
+struct CachedEvaluator {
+    a: Mat,
+    b: Mat,
+    p: Mat,
+    h: f64,
+    exact: ExactSupport,
+}
+
+impl QuadratureCache {
+    /// The evaluator of `int |P^{1/2} B' Phi(s)' l| ds` for `a`, `b`, `p` on panels of width `h`.
+    fn evaluator(&mut self, a: &Mat, b: &Mat, p: &Mat, h: f64) -> Result<&mut ExactSupport> {
+        let known = self.evaluators.iter().position(|e| e.h == h && e.a == *a && e.b == *b && e.p == *p);
+        let index = match known {
+            Some(index) => index,
+            None => {
+                let exact = ExactSupport::new(&bare_problem(a, b, p)?, h, QUADRATURE_TOLERANCE)?;
+                self.evaluators.push(CachedEvaluator { a: a.clone(), b: b.clone(), p: p.clone(), h, exact });
+                self.evaluators.len() - 1
+            }
+        };
+        Ok(&mut self.evaluators[index].exact)
+    }
 }
 
 /// [`support_data`] without the quadrature of `int |g|`, for callers that use only the per-step
 /// bound ([`SupportData::step_bound`]): `abs_integral` is then the per-step Cauchy–Schwarz
 /// bound, still a rigorous upper bound but looser. (The quadrature costs more than the rest.)
 pub fn step_support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
-    support_data_with(problem, l, h, steps, false)
+    support_data_with(problem, l, h, steps, None)
 }
 
 fn support_data_with(
@@ -111,7 +158,7 @@ fn support_data_with(
     l: &Vector,
     h: f64,
     steps: usize,
-    quadrature: bool,
+    mut quadrature: Option<&mut QuadratureCache>,
 ) -> Result<SupportData> {
     let n = problem.state_dim();
     if l.len() != n {
@@ -128,36 +175,40 @@ fn support_data_with(
         &(&whole.phi * problem.initial.center()
             + &whole.phi_integral * (&control.matrix * control.set.center())),
     ) + sqrt_quad_form(problem.initial.shape(), &phi_t_l)
-        + disturbance_support(problem, &whole.phi_integral, l, h, tau)?;
+        + disturbance_support(problem, &whole.phi_integral, l, h, tau, quadrature.as_deref_mut())?;
     let c = &root_p * control.matrix.transpose(); // g(s) = C Phi(tau - s)' l
     let linear = &c * (whole.phi_integral.transpose() * l);
     let (step_roots, remainders) = step_gram_roots(&problem.a, &c, l, h, steps)?;
     let step_remainder = h.sqrt() * remainders;
     let cauchy_schwarz: f64 = step_roots.iter().map(|r| r.norm() * h.sqrt()).sum::<f64>() + step_remainder;
-    let abs_integral = if quadrature {
-        quadrature_of_abs_g(problem, control.matrix.clone(), control.set.shape().clone(), l, h, tau)?
-            .min(cauchy_schwarz)
-    } else {
-        cauchy_schwarz
+    let abs_integral = match quadrature {
+        Some(cache) => {
+            let evaluator = cache.evaluator(&problem.a, &control.matrix, control.set.shape(), h)?;
+            quadrature_of_abs_g(evaluator, l, tau)?.min(cauchy_schwarz)
+        }
+        None => cauchy_schwarz,
     };
     Ok(SupportData { constant, linear, abs_integral, step_roots, step_remainder, h })
 }
 
 /// The support of what the disturbance channels (all but the control) add to the reach set:
-/// `<l, F(tau) G r> + int |R^{1/2} G' Phi' l|` (quadrature value plus its error estimate).
+/// `<l, F(tau) G r> + int |R^{1/2} G' Phi' l|` (quadrature value plus its error estimate; the
+/// quadrature's evaluators from `cache`, or built here without one).
 fn disturbance_support(
     problem: &ReachProblem,
     phi_integral: &Mat,
     l: &Vector,
     h: f64,
     tau: f64,
+    cache: Option<&mut QuadratureCache>,
 ) -> Result<f64> {
+    let mut local = QuadratureCache::default();
+    let cache = cache.unwrap_or(&mut local);
     let mut total = 0.0;
     for channel in problem.inputs.iter().skip(1) {
         let centre = l.dot(&(phi_integral * (&channel.matrix * channel.set.center())));
-        let spread =
-            quadrature_of_abs_g(problem, channel.matrix.clone(), channel.set.shape().clone(), l, h, tau)?;
-        total += centre + spread;
+        let evaluator = cache.evaluator(&problem.a, &channel.matrix, channel.set.shape(), h)?;
+        total += centre + quadrature_of_abs_g(evaluator, l, tau)?;
     }
     Ok(total)
 }
@@ -219,17 +270,23 @@ fn clean_factor(g: &Mat) -> Result<(Mat, f64)> {
 }
 
 /// `int_0^tau |P^{1/2} B' Phi(s)' l| ds` by the exact-support quadrature (value plus error).
-fn quadrature_of_abs_g(problem: &ReachProblem, b: Mat, p: Mat, l: &Vector, h: f64, tau: f64) -> Result<f64> {
-    let n = problem.state_dim();
-    let m = b.ncols();
-    let bare = ReachProblem {
-        a: problem.a.clone(),
-        initial: Ellipsoid::point(Vector::zeros(n))?,
-        inputs: vec![crate::reach::InputChannel { matrix: b, set: Ellipsoid::new(Vector::zeros(m), p)? }],
-    };
-    let mut exact = ExactSupport::new(&bare, h, QUADRATURE_TOLERANCE)?;
-    let estimate = exact.support(l, tau)?;
+fn quadrature_of_abs_g(evaluator: &mut ExactSupport, l: &Vector, tau: f64) -> Result<f64> {
+    let estimate = evaluator.support(l, tau)?;
     Ok(estimate.value + estimate.error)
+}
+
+/// The reach problem of `x' = A x + B u`, `u` in `E(0, P)`, from the origin: its support is the
+/// integral alone.
+fn bare_problem(a: &Mat, b: &Mat, p: &Mat) -> Result<ReachProblem> {
+    let (n, m) = (a.nrows(), b.ncols());
+    Ok(ReachProblem {
+        a: a.clone(),
+        initial: Ellipsoid::point(Vector::zeros(n))?,
+        inputs: vec![crate::reach::InputChannel {
+            matrix: b.clone(),
+            set: Ellipsoid::new(Vector::zeros(m), p.clone())?,
+        }],
+    })
 }
 
 #[cfg(test)]
@@ -330,6 +387,23 @@ mod tests {
         let before = ExactSupport::new(&p, h, 1e-13).unwrap().support(&l, tau).unwrap().value;
         let after = ExactSupport::new(&shifted, h, 1e-13).unwrap().support(&l, tau).unwrap().value;
         assert!(((after - before) - data.linear.dot(&q)).abs() <= 1e-9 * (1.0 + before.abs()));
+    }
+
+    #[test]
+    fn a_kept_quadrature_gives_the_same_numbers_and_only_for_its_own_problem() {
+        let p = quadrotor_problem();
+        let mut other = quadrotor_problem();
+        other.a[(0, 3)] *= 2.0;
+        let mut cache = QuadratureCache::default();
+        for (problem, l0, steps) in [(&p, 0.6, 160), (&p, -0.3, 90), (&other, 0.6, 160), (&p, 0.8, 40)] {
+            let mut l = Vector::zeros(10);
+            l[0] = l0;
+            l[1] = 0.8;
+            let kept = support_data_cached(problem, &l, 0.025, steps, &mut cache).unwrap();
+            assert_eq!(kept, support_data(problem, &l, 0.025, steps).unwrap());
+        }
+        // One evaluator per problem, reused for the other directions and times.
+        assert_eq!(cache.evaluators.len(), 2);
     }
 
     #[test]

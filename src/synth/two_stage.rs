@@ -16,7 +16,7 @@
 
 use serde::Serialize;
 
-use super::data::{step_support_data, support_data, SupportData};
+use super::data::{step_support_data, support_data_cached, QuadratureCache, SupportData};
 use super::encounter::{nominal_position, Encounter};
 use super::stage::{MarginRow, StageOutcome, StageProblem};
 use crate::ellipsoid::Ellipsoid;
@@ -48,8 +48,13 @@ pub const MERGE_TOLERANCE: f64 = 3e-3;
 /// See [`MERGE_TOLERANCE`].
 pub const MAX_MERGED_STEPS: usize = 16;
 
-fn stage_data(problem: &crate::reach::ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
-    support_data(problem, l, h, steps)?.merged(MERGE_TOLERANCE, MAX_MERGED_STEPS)
+fn stage_data(
+    problem: &crate::reach::ReachProblem,
+    l: &Vector,
+    (h, steps): (f64, usize),
+    cache: &mut QuadratureCache,
+) -> Result<SupportData> {
+    support_data_cached(problem, l, h, steps, cache)?.merged(MERGE_TOLERANCE, MAX_MERGED_STEPS)
 }
 
 fn steps_to(prepared: &PreparedScenario, sample: usize) -> (f64, usize) {
@@ -57,17 +62,18 @@ fn steps_to(prepared: &PreparedScenario, sample: usize) -> (f64, usize) {
 }
 
 /// Part I's margin row for `constraint`: `<l, c_A(t)> - rho(l | R_B(t))`. `tubes` are the
-/// initial tubes (for the other aircraft's nominal position).
+/// initial tubes (for the other aircraft's nominal position); `cache` keeps the yielding
+/// aircraft's quadratures between constraints.
 pub fn part_one_row(
     prepared: &PreparedScenario,
     tubes: &[ReachTube],
     encounter: &Encounter,
     constraint: &Constraint,
+    cache: &mut QuadratureCache,
 ) -> Result<MarginRow> {
     let b = &prepared.aircraft[encounter.yielding];
     let l_b = b.model.embed_position(&constraint.direction);
-    let (h, steps) = steps_to(prepared, constraint.sample);
-    let support = stage_data(&b.problem, &l_b, h, steps)?;
+    let support = stage_data(&b.problem, &l_b, steps_to(prepared, constraint.sample), cache)?;
     let l = Vector::from_column_slice(&constraint.direction);
     let other_nominal = l.dot(&nominal_position(prepared, tubes, encounter.other, constraint.sample));
     let b_constant = support.constant + l_b.dot(&b.model.trim_at(prepared.grid.time(constraint.sample)));
@@ -98,16 +104,17 @@ pub fn yielding_support_bound(
 }
 
 /// The other aircraft's support data along `-l` at the constraint's sample (it does not depend
-/// on B's final set, so it can be kept between rounds).
+/// on B's final set, so it can be kept between rounds); `cache` keeps that aircraft's
+/// quadratures between constraints.
 pub fn part_two_support(
     prepared: &PreparedScenario,
     encounter: &Encounter,
     constraint: &Constraint,
+    cache: &mut QuadratureCache,
 ) -> Result<SupportData> {
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
-    let (h, steps) = steps_to(prepared, constraint.sample);
-    stage_data(&a.problem, &a.model.embed_position(&towards_b), h, steps)
+    stage_data(&a.problem, &a.model.embed_position(&towards_b), steps_to(prepared, constraint.sample), cache)
 }
 
 /// Part II's margin row for `constraint` against B's final set:
