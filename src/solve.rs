@@ -368,12 +368,13 @@ impl<'a> Planner<'a> {
             return Ok(Synthesis { records, part_one: part_one_outcome, part_two: not_run(a), finals: None });
         }
         let b_final = with_new_control_set(b, &part_one_outcome)?;
-        let rows = self
-            .constraints
-            .iter()
-            .zip(&self.part_two_supports)
-            .map(|(c, support)| part_two_row(prepared, encounter, c, support.clone(), &b_final))
-            .collect::<Result<Vec<_>>>()?;
+        // Each row bounds B's new support step by step along its constraint: independent work.
+        let pairs: Vec<_> = self.constraints.iter().zip(&self.part_two_supports).collect();
+        let rows = map_on_threads(pairs, thread_limit(), |(c, support)| {
+            part_two_row(prepared, encounter, c, support.clone(), &b_final)
+        })
+        .into_iter()
+        .collect::<Result<Vec<_>>>()?;
         let second = part_two(self.method, rows);
         let part_two_outcome = second.solve()?;
         records.push(StageRecord {
