@@ -37,8 +37,9 @@ pub fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> 
 }
 
 /// `f` of every item, in order, on at most `threads` threads: the items are cut into that many
-/// runs of consecutive items, each run a task of its own on the pool natively (so that no more
-/// than `threads` run at once). With one thread, or in wasm, they run in turn on this thread.
+/// runs of consecutive items, natively the first run on this thread and each other one a task
+/// of its own on the pool (so that no more than `threads` run at once). With one thread, or in
+/// wasm, they run in turn on this thread.
 pub fn map_on_threads<I: Send, T: Send>(
     items: Vec<I>,
     threads: usize,
