@@ -294,15 +294,15 @@ pub fn solve(
 fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
-    let shown = options.tubes.unwrap_or(false) || !options.draw.is_empty();
+    let with_tubes = options.tubes.unwrap_or(false);
+    let shown = with_tubes || !options.draw.is_empty();
     let run = solve_core(&prepared, if shown { InitialTubes::Full } else { InitialTubes::Outer })?;
     let js = to_js(&run.report)?;
     certificate_arrays_to_js(&get(&js, "initial")?, &run.report.initial.pairs)?;
     if let Some(c) = &run.report.final_certificate {
         certificate_arrays_to_js(&get(&js, "finalCertificate")?, &c.pairs)?;
     }
-    let with_tubes = options.tubes.unwrap_or(false);
-    if !with_tubes && options.draw.is_empty() {
+    if !shown {
         return Ok(js);
     }
     let times = prepared.grid.times();
