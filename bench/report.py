@@ -324,9 +324,11 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
 - Certificate: for the samples the externals alone do not prove, the rigorous per-step bound
   (`O(k)` per direction at sample `k`) and the random search for a separating direction.
 - Synthesis: `solve` runs rounds of Part I + Part II, the final tubes (outer only) and their
-  certificates. On the quadrotor scenario Clarabel is about half (11 conic programs of up to
-  180 variables and 700 rows, 15-20 interior-point iterations each, mostly KKT solves with
-  iterative refinement), the certificates a quarter, the tubes and support data the rest.
+  certificates. On the quadrotor scenario (perf call graphs) Clarabel is 36% (11 conic programs
+  of up to 180 variables and 700 rows, 15-23 interior-point iterations each, first run without
+  iterative refinement), the certificates 26% (the interval growth with its `O(k)` rigorous
+  bound 10%, the interval bounds' set-up 6%, the direction search 4%), the tubes 14%, the
+  support data 7%.
 """
 
 
