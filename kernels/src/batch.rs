@@ -207,6 +207,11 @@ mod x86 {
     }
 }
 
+/// The recursion. In wasm (one instruction set) its steps stay functions of their own
+/// (`inline(never)` there): inlined, LLVM unswitched the loop on `with_internal` into two
+/// copies of every step (8 KB more code, 0.6 KB gzipped), and V8 ran the quadrotor's tubes
+/// slower (`reach` without the tubes as arrays 12.0-12.5 against 10.6-10.7 ms in Node).
+/// Natively they are inlined into each instruction set's copy, which is what compiles them for it.
 #[inline(always)]
 fn run((p, start, steps, directions, out, with_internal): Args<'_, '_, '_>) -> bool {
     let mut b = Batch::new(p, start, directions);
@@ -226,7 +231,8 @@ fn run((p, start, steps, directions, out, with_internal): Args<'_, '_, '_>) -> b
 
 /// `l <- Phi^{-T} l / |Phi^{-T} l|` per lane; a lane keeps its `l` if that is zero or not finite
 /// (a purely stiff `l`).
-#[inline(always)]
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 fn advance_directions(p: &StepMatrices, b: &mut Batch) {
     p.phi_inv_t_rows.mul_vec(&mut b.l_next, &b.l);
     let mut norm_sq = ZERO;
@@ -249,7 +255,8 @@ fn advance_directions(p: &StepMatrices, b: &mut Batch) {
 
 /// `X <- ext_sum(Phi X Phi', h W_i)` tight along `l`: `X = (sum a) (Y / a_Y + sum_i h W_i / a_i)`
 /// with `a = sqrt(l' M l)` floored as in reachguard's `weight_floor` (`None` for an exactly zero part).
-#[inline(always)]
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 fn external_step(p: &StepMatrices, b: &mut Batch) {
     p.pattern.outer_products(&mut b.ll, &b.l);
     p.sandwich.apply(&mut b.y, &b.x, &mut b.t);
@@ -297,7 +304,8 @@ fn external_step(p: &StepMatrices, b: &mut Batch) {
 
 /// `M <- Phi M + sum_i S_i H_i`, with reflections `H_i` turning every part's image of `l` onto
 /// the direction of `(Phi M)' l` (reachguard's `ellipsoid::minkowski::add_aligned_factor`).
-#[inline(always)]
+#[cfg_attr(target_arch = "wasm32", inline(never))]
+#[cfg_attr(not(target_arch = "wasm32"), inline(always))]
 fn internal_step(p: &StepMatrices, b: &mut Batch) {
     let n = p.packing.n;
     p.phi_rows.mul_full(&mut b.tmp, &b.m);
@@ -413,7 +421,8 @@ pub struct BatchOutput<'a> {
 
 impl BatchOutput<'_> {
     /// Stores sample `k` of every real lane (`M M'` computed here: only samples need it).
-    #[inline(always)]
+    #[cfg_attr(target_arch = "wasm32", inline(never))]
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn store(&mut self, b: &mut Batch, p: &StepMatrices, k: usize, with_internal: bool) {
         let n = self.n;
         probe(&mut b.probe, &b.x);
