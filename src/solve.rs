@@ -497,12 +497,58 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
 
 /// Runs the whole pipeline on a two-aircraft scenario.
 pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> Result<SolveRun> {
-    let options = &prepared.scenario.synthesis;
     let separation = prepared.scenario.separation;
     let tubes = tubes_of(prepared, &prepared.aircraft, initial_tubes == InitialTubes::Full)?;
-    let initial = certify(&prepared.aircraft, &tubes, separation, &[])?;
-    let encounter = find_encounter(prepared, &tubes)?;
-    let mut planner = Planner::new(prepared, &tubes, &encounter)?;
+    // The initial certificate is only reported, never read by the planning: natively the two run
+    // at once (the certificate of the unseparated sets, whose failing samples the verifier
+    // searches hardest, took about a ninth of a quadrotor `solve`).
+    let (initial, plan) =
+        join(|| certify(&prepared.aircraft, &tubes, separation, &[]), || plan(prepared, &tubes));
+    let (initial, plan) = (initial?, plan?);
+    let Plan { encounter, method, constraints, attempts, last, k, pareto } = plan;
+    let Round { synthesis, certificate: final_certificate, tubes: last_tubes, .. } = last;
+    let outcome = outcome_of(&synthesis, final_certificate.as_ref());
+    let control_sets = control_set_results(prepared, &synthesis);
+    let roles = [encounter.yielding, encounter.other].map(|i| prepared.aircraft[i].name.clone());
+    let report = SolveReport {
+        engine: format!("reachguard {}", env!("CARGO_PKG_VERSION")),
+        scenario: prepared.scenario.name.clone(),
+        method,
+        separation,
+        roles,
+        encounter,
+        constraints,
+        initial,
+        attempts,
+        outcome,
+        certified: outcome == SolveOutcome::Certified,
+        k,
+        control_sets,
+        final_certificate,
+        pareto,
+    };
+    let final_tubes = synthesis.finals.clone().zip(last_tubes);
+    Ok(SolveRun { report, stages: synthesis.records, initial_tubes: tubes, final_tubes })
+}
+
+/// What the planning hands back to [`solve_with`]'s report.
+struct Plan {
+    encounter: Encounter,
+    method: SynthesisMethod,
+    constraints: Vec<Constraint>,
+    attempts: Vec<Attempt>,
+    /// The last attempt's last round.
+    last: Round,
+    /// The last attempt's `k`.
+    k: f64,
+    pareto: Vec<ParetoPoint>,
+}
+
+/// The encounter, the attempts of the `k` schedule on the initial `tubes`, and the Pareto sweep.
+fn plan(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Result<Plan> {
+    let options = &prepared.scenario.synthesis;
+    let encounter = find_encounter(prepared, tubes)?;
+    let mut planner = Planner::new(prepared, tubes, &encounter)?;
     let mut attempts = Vec::new();
     let mut k = options.k;
     let mut last: Option<Round> = None;
@@ -536,31 +582,11 @@ pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> R
             Ok(ParetoPoint { k, part_one: s.part_one, part_two: s.part_two })
         })
         .collect::<Result<Vec<_>>>()?;
-    let Some(Round { synthesis, certificate: final_certificate, tubes: last_tubes, .. }) = last else {
+    let Some(last) = last else {
         return Err(Error::new(ErrorCode::Numerical, "the k schedule ran no attempt"));
     };
-    let outcome = outcome_of(&synthesis, final_certificate.as_ref());
-    let control_sets = control_set_results(prepared, &synthesis);
-    let roles = [encounter.yielding, encounter.other].map(|i| prepared.aircraft[i].name.clone());
-    let report = SolveReport {
-        engine: format!("reachguard {}", env!("CARGO_PKG_VERSION")),
-        scenario: prepared.scenario.name.clone(),
-        method: planner.method,
-        separation,
-        roles,
-        encounter: encounter.clone(),
-        constraints: planner.constraints.clone(),
-        initial,
-        attempts,
-        outcome,
-        certified: outcome == SolveOutcome::Certified,
-        k,
-        control_sets,
-        final_certificate,
-        pareto,
-    };
-    let final_tubes = synthesis.finals.clone().zip(last_tubes);
-    Ok(SolveRun { report, stages: synthesis.records, initial_tubes: tubes, final_tubes })
+    let (method, constraints) = (planner.method, planner.constraints);
+    Ok(Plan { encounter, method, constraints, attempts, last, k, pareto })
 }
 
 fn outcome_of(s: &Synthesis, certificate: Option<&Certificate>) -> SolveOutcome {

@@ -193,6 +193,78 @@ impl Packing {
             *o = packed_product(l, i, j);
         }
     }
+
+    /// The products of [`Self::products_into`] that can be non-zero (`l_i l_j != 0`), with their
+    /// packed indices, in packed order, into `out` (at least `n (n + 1) / 2` long); returns how
+    /// many. A quadratic form summed over these ([`sparse_dot`]) is the full one bit for bit:
+    /// the skipped terms are exact zeros. Position directions and their images under `A'` have
+    /// three non-zeros of ten on a quadrotor, so six products instead of 55.
+    pub fn nonzero_products_into(&self, out: &mut [(usize, f64)], l: &[f64]) -> usize {
+        let n = self.n;
+        let mut count = 0;
+        // Column by column, rows downwards: the packed order (see `new`).
+        for j in (0..n).filter(|&j| l[j] != 0.0) {
+            for i in (j..n).filter(|&i| l[i] != 0.0) {
+                out[count] = (self.full_to_packed[j * n + i], packed_product(l, i, j));
+                count += 1;
+            }
+        }
+        count
+    }
+}
+
+/// Packed sizes up to this (`n <= 10`) keep [`with_products`]' and [`with_nonzero_products`]'
+/// products on the stack.
+const STACK_PRODUCTS: usize = 55;
+
+/// `f` of the products of `l` ([`Packing::products_into`]), on the stack for small packings:
+/// the searches for separating directions take thousands of supports per certificate.
+#[inline]
+pub fn with_products<T>(packing: &Packing, l: &[f64], f: impl FnOnce(&[f64]) -> T) -> T {
+    let np = packing.len();
+    with_scratch(
+        np,
+        0.0,
+        |out| {
+            packing.products_into(out, l);
+            np
+        },
+        f,
+    )
+}
+
+/// `f` of the non-zero products of `l` ([`Packing::nonzero_products_into`]), on the stack for
+/// small packings: the verifier takes thousands of quadratic forms per certificate.
+#[inline]
+pub fn with_nonzero_products<T>(packing: &Packing, l: &[f64], f: impl FnOnce(&[(usize, f64)]) -> T) -> T {
+    with_scratch(packing.len(), (0, 0.0), |out| packing.nonzero_products_into(out, l), f)
+}
+
+/// `f` of the first `fill(buffer)` entries of a buffer of `len` (on the stack up to
+/// [`STACK_PRODUCTS`], else on the heap) that `fill` writes.
+#[inline(always)]
+fn with_scratch<E: Copy, T>(
+    len: usize,
+    zero: E,
+    fill: impl FnOnce(&mut [E]) -> usize,
+    f: impl FnOnce(&[E]) -> T,
+) -> T {
+    if len <= STACK_PRODUCTS {
+        let mut stack = [zero; STACK_PRODUCTS];
+        let count = fill(&mut stack[..len]);
+        f(&stack[..count])
+    } else {
+        let mut heap = vec![zero; len];
+        let count = fill(&mut heap);
+        f(&heap[..count])
+    }
+}
+
+/// `sum x_e p_e` over the `(e, p_e)` of [`Packing::nonzero_products_into`]: the quadratic form
+/// `l' X l` of the packed shape `x`.
+#[inline]
+pub fn sparse_dot(x: &[f64], products: &[(usize, f64)]) -> f64 {
+    products.iter().map(|&(e, p)| x[e] * p).sum()
 }
 
 /// `out[u] = sum_k M_{i+u,k} M_jk` for `u < W` (`M` full, column-major, `n x n`).
@@ -276,7 +348,7 @@ pub fn unpack(packed: &[f64], packing: &Packing) -> Mat {
 /// `l' X l` for a packed `X` (no copy, no scratch; the same bits as a [`dot`] with
 /// [`Packing::products_into`]).
 pub fn packed_quad_form(packed: &[f64], packing: &Packing, l: &[f64]) -> f64 {
-    packed.iter().zip(&packing.entries).map(|(x, &(i, j))| x * packed_product(l, i, j)).sum()
+    with_nonzero_products(packing, l, |products| sparse_dot(packed, products))
 }
 
 /// `sum_e a_e b_e`; with `b` from [`Packing::products_into`] of `l`, the quadratic form `l' A l`.
@@ -353,5 +425,41 @@ mod tests {
         let indefinite: Vec<Lane> = xl.iter().map(|v| v.map(|x| -x)).collect();
         assert_eq!(dense.size(&indefinite)[0], 7.0);
         assert_eq!(dense.size(&vec![ZERO; 6])[0], 0.0);
+    }
+
+    #[test]
+    fn forms_over_the_nonzero_products_are_the_full_forms_bit_for_bit() {
+        let n = 12;
+        let packing = Packing::new(n);
+        let m = Mat::from_fn(n, n, |i, j| ((i * 5 + j * 11) % 7) as f64 - 2.9);
+        let x = &m * m.transpose();
+        let packed: Vec<f64> = packing.entries.iter().map(|&(i, j)| x[(i, j)]).collect();
+        let mut full = vec![0.0; packing.len()];
+        let mut sparse = vec![(0, 0.0); packing.len()];
+        // Dense, one and three non-zeros, and all zero; n = 12 takes the heap path.
+        let zeros = vec![0.0; n];
+        let mut single = zeros.clone();
+        single[7] = -0.3;
+        let triple: Vec<f64> = (0..n).map(|i| if i % 5 == 1 { 0.1 * i as f64 - 0.45 } else { 0.0 }).collect();
+        let dense: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        for l in [dense, single, triple, zeros] {
+            packing.products_into(&mut full, &l);
+            let count = packing.nonzero_products_into(&mut sparse, &l);
+            let nonzero = l.iter().filter(|v| **v != 0.0).count();
+            assert_eq!(count, nonzero * (nonzero + 1) / 2);
+            assert!(sparse[..count].windows(2).all(|w| w[0].0 < w[1].0), "packed order");
+            let expected = dot(&packed, &full);
+            // Equal up to the sign of an exact zero (an empty sum is -0).
+            let magnitude = |v: f64| v.to_bits() & !(1 << 63);
+            assert_eq!(magnitude(sparse_dot(&packed, &sparse[..count])), magnitude(expected));
+            assert_eq!(packed_quad_form(&packed, &packing, &l), sparse_dot(&packed, &sparse[..count]));
+        }
+        // The stack path (n <= 10) gives the same as the products.
+        let small = Packing::new(4);
+        let l = [0.0, 1.5, 0.0, -2.0];
+        let x4: Vec<f64> = (0..small.len()).map(|e| e as f64 + 0.5).collect();
+        let mut ll = vec![0.0; small.len()];
+        small.products_into(&mut ll, &l);
+        assert_eq!(packed_quad_form(&x4, &small, &l), dot(&x4, &ll));
     }
 }

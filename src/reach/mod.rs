@@ -11,6 +11,7 @@ pub mod parallel;
 pub use reachguard_kernels::lanes;
 pub mod projection;
 pub mod propagator;
+pub mod subspace_bound;
 pub mod support;
 pub mod tube;
 
@@ -20,6 +21,7 @@ pub use projection::{
     outer_outline_2d, outline_of_shapes, outline_rays, project_sample, ProjectedSample, Shape2,
 };
 pub use propagator::Propagator;
+pub use subspace_bound::SubspaceBound;
 pub use support::{ExactSupport, SupportEstimate};
 pub use tube::{compute_outer_tube, compute_tube, compute_tubes, PositionExternals, ReachTube, TubeJob};
 

@@ -9,7 +9,10 @@
 
 use reachguard_kernels::batch::{propagate_batch_with, BatchOutput, Isa, Start, Steps};
 
-use super::lanes::{dot, least_lane_form, packed_quad_form, unpack, Packing, LANES};
+use super::lanes::{
+    least_lane_form, packed_quad_form, sparse_dot, unpack, with_nonzero_products, with_products, Packing,
+    LANES,
+};
 use super::parallel::{map_on_threads, thread_limit};
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
@@ -293,24 +296,6 @@ impl PositionExternals {
     }
 }
 
-/// Packed sizes up to this (`n <= 10`) keep [`with_products`]' products on the stack.
-const STACK_PRODUCTS: usize = 55;
-
-/// `f` of the products of `l` ([`Packing::products_into`]), on the stack for small packings:
-/// the searches for separating directions take thousands of supports per certificate.
-fn with_products<T>(packing: &Packing, l: &[f64], f: impl FnOnce(&[f64]) -> T) -> T {
-    let np = packing.len();
-    if np <= STACK_PRODUCTS {
-        let mut stack = [0.0; STACK_PRODUCTS];
-        packing.products_into(&mut stack[..np], l);
-        f(&stack[..np])
-    } else {
-        let mut heap = vec![0.0; np];
-        packing.products_into(&mut heap, l);
-        f(&heap)
-    }
-}
-
 /// `min_d sqrt(l' X_d l)` over packed shapes, and the index `d` attaining it (`+inf` and 0 for
 /// none).
 fn least_half_width<'a>(
@@ -318,8 +303,8 @@ fn least_half_width<'a>(
     packing: &Packing,
     l: &[f64],
 ) -> (f64, usize) {
-    let (least, d) = with_products(packing, l, |ll| {
-        shapes.map(|x| dot(x, ll)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
+    let (least, d) = with_nonzero_products(packing, l, |products| {
+        shapes.map(|x| sparse_dot(x, products)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
             if q < best.0 {
                 (q, d)
             } else {
@@ -380,6 +365,16 @@ impl ReachTube {
         packed_quad_form(self.external_packed(d, k), &self.propagator.kernel.packing, l.as_slice())
             .max(0.0)
             .sqrt()
+    }
+
+    /// [`Self::external_half_width`] of every direction `d` at sample `k`, in order (the products
+    /// of `l` formed once).
+    pub fn external_half_widths(&self, k: usize, l: &Vector) -> Vec<f64> {
+        with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
+            (0..self.direction_count)
+                .map(|d| sparse_dot(self.external_packed(d, k), products).max(0.0).sqrt())
+                .collect()
+        })
     }
 
     /// `sqrt(l' X l)` for the internal shape of direction `d` at sample `k` (no copy).

@@ -104,11 +104,20 @@ impl IntervalBound {
         self.order
     }
 
+    /// `A' l`: the direction of the first-order term of [`Self::growth`].
+    pub fn first_order_direction(&self, l: &Vector) -> Vector {
+        let mut power = Vector::zeros(l.len());
+        self.a_t.mul_slice(power.as_mut_slice(), l.as_slice());
+        power
+    }
+
     /// `growth_j(l)`: how much `rho(l | R_w(t))` can exceed `rho(l | R_w(t_j))` for
-    /// `t in [t_j, t_j + Delta]`. `l` is a state-space direction. With `precise`, the
-    /// first-order term uses the rigorous per-step support as well as the externals (tighter,
-    /// `O(j n^2)` instead of `O(directions n^2)`).
-    pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize, precise: bool) -> f64 {
+    /// `t in [t_j, t_j + Delta]`. `l` is a state-space direction. With `rigorous_half_width`,
+    /// the rigorous per-step bound of the half-width of `R(t_j)` along
+    /// [`Self::first_order_direction`] (`A' l`), the first-order term uses it as well as the
+    /// externals (tighter; the caller computes it, with [`crate::reach::SubspaceBound`] or
+    /// [`ReachTube::support_upper_bound`]).
+    pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize, rigorous_half_width: Option<f64>) -> f64 {
         let delta = self.delta;
         let mut total = delta * l.dot(&self.trim_rate).max(0.0);
         // power = A'^k l; coefficient = Delta^k / k!. The buffers are reused over the orders: the
@@ -136,10 +145,9 @@ impl IntervalBound {
             let support = if k == 0 {
                 let (external, d) = tube.least_external_support(&power, j);
                 tightest = d;
-                if precise {
-                    external.min(tube.support_upper_bound(&power, j))
-                } else {
-                    external
+                match rigorous_half_width {
+                    Some(half_width) => external.min(power.dot(&tube.centers[j]) + half_width),
+                    None => external,
                 }
             } else {
                 power.dot(&tube.centers[j]) + tube.external_half_width(tightest, j, &power)

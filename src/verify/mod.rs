@@ -19,13 +19,16 @@
 
 pub mod interval;
 
+use std::sync::OnceLock;
+
 use serde::Serialize;
 
 use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
-use crate::linalg::Vector;
+use crate::linalg::{Mat, Vector};
 use crate::reach::directions::search_unit_direction;
-use crate::reach::ReachTube;
+use crate::reach::parallel::{map_on_threads, thread_limit};
+use crate::reach::{ReachTube, SubspaceBound};
 use crate::scenario::PreparedAircraft;
 use interval::IntervalBound;
 
@@ -41,13 +44,46 @@ pub struct WorldTube<'a> {
     /// Its tube (deviation coordinates).
     pub tube: &'a ReachTube,
     bound: IntervalBound,
+    /// The rigorous per-step bounds for position directions and for their images under `A'`
+    /// (the interval bound's first order), built when first asked for: only samples that the
+    /// externals do not prove need them.
+    rigorous: OnceLock<RigorousBounds>,
+}
+
+/// See [`WorldTube`]'s `rigorous`.
+struct RigorousBounds {
+    position: SubspaceBound,
+    first_order: SubspaceBound,
 }
 
 impl<'a> WorldTube<'a> {
     /// Pairs `aircraft` with its `tube`.
     pub fn new(aircraft: &'a PreparedAircraft, tube: &'a ReachTube) -> Self {
         let bound = IntervalBound::new(&aircraft.problem, &aircraft.model, tube);
-        WorldTube { aircraft, tube, bound }
+        WorldTube { aircraft, tube, bound, rigorous: OnceLock::new() }
+    }
+
+    fn rigorous(&self) -> &RigorousBounds {
+        self.rigorous.get_or_init(|| {
+            let tube = self.tube;
+            let (n, axes) = (tube.n, &self.aircraft.model.position_axes);
+            let position = Mat::from_fn(n, axes.len(), |i, c| if i == axes[c] { 1.0 } else { 0.0 });
+            let rates = Mat::from_fn(n, axes.len(), |i, c| {
+                self.bound.first_order_direction(&position.column(c).into_owned())[i]
+            });
+            let steps = tube.grid.total_steps();
+            let reduce =
+                |basis: &Mat| SubspaceBound::new(&tube.propagator, &tube.initial_shape, basis, steps);
+            RigorousBounds { position: reduce(&position), first_order: reduce(&rates) }
+        })
+    }
+
+    /// The rigorous upper bound of `rho(l | R(t_k)) - <l, c_k>` for `l` the embedding of
+    /// `l_pos`, or with `first_order` its image under `A'`.
+    fn rigorous_half_width(&self, l_pos: &Vector, k: usize, first_order: bool) -> f64 {
+        let bounds = self.rigorous();
+        let bound = if first_order { &bounds.first_order } else { &bounds.position };
+        bound.half_width(l_pos.as_slice(), k * self.tube.grid.substeps)
     }
 
     /// The state-space vector of a position-space direction.
@@ -71,7 +107,8 @@ impl<'a> WorldTube<'a> {
         if k + 1 >= self.tube.sample_count() {
             return 0.0;
         }
-        self.bound.growth(self.tube, &self.embed(l_pos), k, precise)
+        let rigorous = precise.then(|| self.rigorous_half_width(l_pos, k, true));
+        self.bound.growth(self.tube, &self.embed(l_pos), k, rigorous)
     }
 
     fn trim_support(&self, l: &Vector, k: usize) -> f64 {
@@ -86,16 +123,16 @@ impl<'a> WorldTube<'a> {
     /// The best upper bound of the world support: externals and the rigorous per-step bound.
     fn outer_support(&self, l_pos: &Vector, k: usize) -> f64 {
         let l = self.embed(l_pos);
-        self.tube.outer_support(&l, k) + self.trim_support(&l, k)
+        let rigorous = l.dot(&self.tube.centers[k]) + self.rigorous_half_width(l_pos, k, false);
+        self.tube.external_support(&l, k).min(rigorous) + self.trim_support(&l, k)
     }
 
     /// The external ellipsoid reaching least far along `l_pos`, projected on position (world).
     fn tightest_external(&self, l_pos: &Vector, k: usize) -> Result<Ellipsoid> {
         let l = self.embed(l_pos);
-        let best = (0..self.tube.direction_count)
-            .map(|d| (self.tube.external_half_width(d, k, &l), d))
-            .min_by(|x, y| x.0.total_cmp(&y.0))
-            .map_or(0, |(_, d)| d);
+        let best = (self.tube.external_half_widths(k, &l).into_iter().enumerate())
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map_or(0, |(d, _)| d);
         let e = self.tube.external_ellipsoid(best, k);
         let trim = self.aircraft.model.trim_at(self.tube.grid.time(k));
         Ellipsoid::from_parts_unchecked(e.center() + trim, e.shape().clone())
@@ -143,6 +180,12 @@ pub struct Hint {
     pub direction: Vector,
 }
 
+/// Samples are certified in blocks of this many, each on its own (a block's first sample has
+/// no previous direction to start from), so that the blocks can run on several threads with
+/// the same result on any number of them. Per-sample work is uneven (failing samples search),
+/// hence blocks much smaller than the horizon.
+pub const SAMPLE_BLOCK: usize = 25;
+
 /// Certifies that `first` and `second` keep `separation` apart (world position) on their
 /// common grid, trying the `hints` besides its own candidates.
 pub fn certify_pair(
@@ -151,16 +194,59 @@ pub fn certify_pair(
     separation: f64,
     hints: &[Hint],
 ) -> Result<PairCertificate> {
+    certify_pair_on(first, second, separation, hints, thread_limit() > 1)
+}
+
+/// [`certify_pair`], its blocks on the pool if `parallel` (one task per block, so that the
+/// pool balances the uneven blocks), else in turn.
+fn certify_pair_on(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    separation: f64,
+    hints: &[Hint],
+    parallel: bool,
+) -> Result<PairCertificate> {
     let samples = first.tube.sample_count();
+    let blocks: Vec<_> =
+        (0..samples).step_by(SAMPLE_BLOCK).map(|s| s..(s + SAMPLE_BLOCK).min(samples)).collect();
+    let threads = if parallel { blocks.len() } else { 1 };
+    let certified =
+        map_on_threads(blocks, threads, |block| certify_block(first, second, separation, hints, block));
     let mut sample_margins = Vec::with_capacity(samples);
     let mut interval_margins = Vec::with_capacity(samples.saturating_sub(1));
     let mut directions = Vec::new();
+    for block in certified {
+        let block = block?;
+        sample_margins.extend(block.sample_margins);
+        interval_margins.extend(block.interval_margins);
+        directions.extend(block.directions);
+    }
+    Ok(summarise(first, second, sample_margins, interval_margins, directions))
+}
+
+/// The margins and directions of a block of samples (the intervals that start there).
+struct BlockMargins {
+    sample_margins: Vec<f64>,
+    interval_margins: Vec<f64>,
+    directions: Vec<f64>,
+}
+
+fn certify_block(
+    first: &WorldTube<'_>,
+    second: &WorldTube<'_>,
+    separation: f64,
+    hints: &[Hint],
+    block: std::ops::Range<usize>,
+) -> Result<BlockMargins> {
+    let samples = first.tube.sample_count();
+    let mut out =
+        BlockMargins { sample_margins: Vec::new(), interval_margins: Vec::new(), directions: Vec::new() };
     let mut previous: Option<Vector> = None;
-    for k in 0..samples {
+    for k in block {
         let mut guesses: Vec<Vector> = previous.iter().cloned().collect();
         guesses.extend(hints.iter().filter(|h| h.sample == k).map(|h| h.direction.clone()));
-        // Cheap bounds first; the rigorous per-step ones (O(k n^2) each) only where the cheap
-        // ones do not already prove the sample and its interval.
+        // Cheap bounds first; the rigorous per-step ones only where the cheap ones do not
+        // already prove the sample and its interval.
         let (l, mut margin) = best_direction(first, second, separation, k, &guesses)?;
         let growth = |precise| first.growth_with(&l, k, precise) + second.growth_with(&(-&l), k, precise);
         let mut interval = margin - growth(false);
@@ -169,13 +255,13 @@ pub fn certify_pair(
             interval = margin - growth(true);
         }
         if k + 1 < samples {
-            interval_margins.push(interval);
+            out.interval_margins.push(interval);
         }
-        sample_margins.push(margin);
-        directions.extend_from_slice(l.as_slice());
+        out.sample_margins.push(margin);
+        out.directions.extend_from_slice(l.as_slice());
         previous = Some(l);
     }
-    Ok(summarise(first, second, sample_margins, interval_margins, directions))
+    Ok(out)
 }
 
 fn summarise(
@@ -291,4 +377,33 @@ fn unit_axis(n: usize) -> Vector {
         e[0] = 1.0;
     }
     e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{parse_scenario, prepare};
+
+    #[test]
+    fn the_certificate_is_the_same_in_parallel_blocks_and_in_turn() {
+        let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        let prepared = prepare(&s).unwrap();
+        let tubes = crate::solve::compute_outer_tubes(&prepared, &prepared.aircraft).unwrap();
+        let worlds = crate::solve::world_tubes(&prepared.aircraft, &tubes);
+        let hints = [Hint { sample: 150, direction: Vector::from_vec(vec![0.0, 1.0, 0.0]) }];
+        let on = |parallel| certify_pair_on(&worlds[0], &worlds[1], 0.4, &hints, parallel).unwrap();
+        let (parallel, in_turn) = (on(true), on(false));
+        let bits = |c: &PairCertificate| -> Vec<u64> {
+            [&c.sample_margins, &c.interval_margins, &c.directions]
+                .into_iter()
+                .flatten()
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        assert_eq!(parallel.sample_margins.len(), tubes[0].sample_count());
+        assert_eq!(parallel.interval_margins.len(), tubes[0].sample_count() - 1);
+        assert_eq!(bits(&parallel), bits(&in_turn));
+        // Some samples pass and some fail at this separation, so both paths are exercised.
+        assert!(parallel.failed_samples > 0 && parallel.failed_samples < tubes[0].sample_count());
+    }
 }
