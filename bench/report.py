@@ -313,8 +313,8 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   (no FMA), so that native and wasm agree bit for bit: that halves the arithmetic rate the
   vector units could give. The tube stores packed shapes (2 aircraft x 30 directions x 201
   samples x 2 shapes x 55 doubles, 10.6 MB).
-- wasm: the module is built for size (opt-level "s", the kernels crate at 3) and with
-  `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
+- wasm: the module is built for size (opt-level "s", the kernels crate at 3, whose steps stay
+  separate functions there: inlined they were larger and slower in V8) and with `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
   into `Float64Array`s (19 MB, V8 zero-fills them first): about a third of the call; the
   kernels about 40%.
 - The page: the edit-to-redraw time is two web workers at once, one running `reach` with the
@@ -324,11 +324,15 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
 - Certificate: for the samples the externals alone do not prove, the rigorous per-step bound
   (`O(k)` per direction at sample `k`) and the random search for a separating direction.
 - Synthesis: `solve` runs rounds of Part I + Part II, the final tubes (outer only) and their
-  certificates. On the quadrotor scenario (perf call graphs) Clarabel is 36% (11 conic programs
-  of up to 180 variables and 700 rows, 15-23 interior-point iterations each, first run without
-  iterative refinement), the certificates 26% (the interval growth with its `O(k)` rigorous
-  bound 10%, the interval bounds' set-up 6%, the direction search 4%), the tubes 14%, the
-  support data 7%.
+  certificates. On the quadrotor scenario (perf call graphs, both threads' samples) Clarabel is
+  43% (11 conic programs of up to 180 variables and 700 rows, 15-23 interior-point iterations
+  each, first run without iterative refinement: the KKT factorisations 8%, one AMD ordering per
+  program 5%, the triangular solves 5%, the PSD cones' eigenvalues 3%), the certificates 19%
+  (a pair's samples in blocks of 25 on both threads, the initial certificate beside the
+  planning; the direction search 6%, the interval bounds' set-up 5%, the rigorous bounds from
+  3 x 3 forms 3%), the tubes 14%, the support data 8%. The conic programs run one after the
+  other on one thread: on two cores they are about half of the wall time, the floor of this
+  round structure.
 """
 
 
