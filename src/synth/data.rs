@@ -21,6 +21,9 @@ const QUADRATURE_TOLERANCE: f64 = 1e-12;
 pub const ROOT_EIGEN_REL: f64 = 1e-12;
 /// Entries of a step root below this fraction of its largest are dropped.
 pub const ROOT_ENTRY_REL: f64 = 1e-9;
+/// Rank-one roots merge exactly ([`SupportData::merged`]) while each is within this fraction of
+/// its norm of the run's direction (the deviation is added to the bound, so it stays sound).
+pub const COLLINEAR_REL: f64 = 1e-9;
 
 /// The support data of one aircraft's reach set along `l` at `tau = steps * h`.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,11 +63,24 @@ impl SupportData {
     /// `sqrt(b)` times a thin factor of `sum_i R_i R_i'` so that the bound keeps its form. A run grows while the
     /// merged bound at `Q = I` exceeds the sum of its steps' by at most `tolerance` (relative)
     /// and it has at most `max_steps` steps.
+    ///
+    /// First, though, a run of rank-one steps whose roots are parallel (up to sign and
+    /// [`COLLINEAR_REL`]) becomes one factor without Cauchy–Schwarz's loss, however long:
+    /// `sum_i |Q r_i| <= |Q u| sum_i c_i + sum_i |r_i - c_i u|` for `c_i = |<r_i, u>|` and
+    /// `|Q|_2 <= 1`, the deviations going to `step_remainder`. Wherever `g(s)` keeps its
+    /// direction (a quadrotor's horizontal directions: both tilt channels have the same time
+    /// profile) a row is then one cone.
     pub fn merged(&self, tolerance: f64, max_steps: usize) -> Result<SupportData> {
         let mut roots = Vec::new();
         let mut remainder = self.step_remainder;
         let mut i = 0;
         while i < self.step_roots.len() {
+            if let Some(run) = self.collinear_run(i) {
+                roots.push(run.root);
+                remainder += self.h.sqrt() * run.deviation;
+                i = run.end;
+                continue;
+            }
             let mut gram = &self.step_roots[i] * self.step_roots[i].transpose();
             let mut separate = self.step_roots[i].norm();
             let mut end = i + 1;
@@ -86,11 +102,55 @@ impl SupportData {
         Ok(SupportData { step_roots: roots, step_remainder: remainder, ..self.clone() })
     }
 
+    /// The longest run of at least two rank-one roots from `start` parallel to the first (see
+    /// [`SupportData::merged`]).
+    fn collinear_run(&self, start: usize) -> Option<CollinearRun> {
+        let first = rank_one_column(&self.step_roots[start])?;
+        let length = dot(first, first).sqrt();
+        let u: Vec<f64> = first.iter().map(|x| x / length).collect();
+        let (mut sum, mut deviation) = (length, 0.0);
+        let mut end = start + 1;
+        // A NaN deviation fails the test and ends the run.
+        let along = |r: &[f64]| {
+            let c = dot(r, &u);
+            let off = r.iter().zip(&u).map(|(x, y)| (x - c * y).powi(2)).sum::<f64>().sqrt();
+            (off <= COLLINEAR_REL * dot(r, r).sqrt()).then_some((c.abs(), off))
+        };
+        while let Some((c, off)) = self.step_roots.get(end).and_then(rank_one_column).and_then(along) {
+            (sum, deviation, end) = (sum + c, deviation + off, end + 1);
+        }
+        (end - start >= 2).then(|| {
+            let mut root = Mat::zeros(u.len(), self.step_roots[start].ncols());
+            root.column_mut(0).iter_mut().zip(&u).for_each(|(x, y)| *x = y * sum);
+            CollinearRun { root, deviation, end }
+        })
+    }
+
     /// An upper bound on `rho(l | R(tau))` for the new control set `E(q, Q^2)` (normalised
     /// coordinates), by the exact-support method.
     pub fn support_upper_bound(&self, q: &Vector, q_root: &Mat) -> f64 {
         self.constant + self.linear.dot(q) + self.step_bound(q_root)
     }
+}
+
+/// A run of parallel rank-one roots merged into one (see [`SupportData::merged`]).
+struct CollinearRun {
+    /// `u sum_i c_i` in the first column.
+    root: Mat,
+    /// `sum_i |r_i - c_i u|` (the run's first root has none).
+    deviation: f64,
+    /// One past the run's last step.
+    end: usize,
+}
+
+/// The first column of a non-zero root whose other columns are zero (a rank-one thin factor).
+fn rank_one_column(root: &Mat) -> Option<&[f64]> {
+    let (first, rest) = root.as_slice().split_at(root.nrows());
+    (rest.iter().all(|&x| x == 0.0) && first.iter().any(|&x| x != 0.0)).then_some(first)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Support data of `problem`'s reach set along `l` at `tau = steps * h`. The control is channel
@@ -406,28 +466,62 @@ mod tests {
         assert_eq!(cache.evaluators.len(), 2);
     }
 
+    /// The per-step bounds of `data` and `merged` at 50 random `Q` with `|Q|_2 <= 1`.
+    fn bounds_at_random_shapes(data: &SupportData, merged: &SupportData) -> Vec<(f64, f64)> {
+        let mut rng = crate::reach::directions::SplitMix64(3);
+        (0..50)
+            .map(|_| {
+                let a = Mat::from_fn(3, 3, |_, _| rng.normal());
+                let q = &a * a.transpose();
+                let q = &q / q.norm();
+                (data.step_bound(&q), merged.step_bound(&q))
+            })
+            .collect()
+    }
+
     #[test]
     fn merged_steps_keep_the_bound_sound_and_close() {
         let p = quadrotor_problem();
+        // With a vertical part, thrust and tilt shape g(s) with different time profiles: the
+        // roots turn, and runs merge by Cauchy–Schwarz.
+        let mut l = Vector::zeros(10);
+        l[0] = 0.6;
+        l[2] = 0.8;
+        let data = support_data(&p, &l, 0.025, 160).unwrap();
+        let merged = data.merged(1e-3, 16).unwrap();
+        assert!(data.step_roots.iter().any(|r| rank_one_column(r).is_none()));
+        assert!(merged.step_roots.len() < data.step_roots.len() / 2, "{}", merged.step_roots.len());
+        assert!(merged.step_roots.len() > 10, "{}", merged.step_roots.len());
+        let identity = Mat::identity(3, 3);
+        assert!(merged.step_bound(&identity) <= (1.0 + 1e-3) * data.step_bound(&identity));
+        for (fine, coarse) in bounds_at_random_shapes(&data, &merged) {
+            assert!(coarse >= fine * (1.0 - 1e-12), "{coarse} < {fine}");
+            assert!(coarse <= fine * 1.05, "{coarse} vs {fine}");
+        }
+    }
+
+    #[test]
+    fn parallel_rank_one_steps_merge_into_one_cone_without_loss() {
+        let p = quadrotor_problem();
+        // Horizontal: only the two tilt channels, with one time profile, so g(s) keeps its
+        // direction and every step's root is a multiple of one vector.
         let mut l = Vector::zeros(10);
         l[0] = 0.6;
         l[1] = 0.8;
         let data = support_data(&p, &l, 0.025, 160).unwrap();
         let merged = data.merged(1e-3, 16).unwrap();
-        // Measured: 160 steps become 66 cones at this tolerance.
-        assert!(merged.step_roots.len() < data.step_roots.len() / 2, "{}", merged.step_roots.len());
-        let identity = Mat::identity(3, 3);
-        assert!(merged.step_bound(&identity) <= (1.0 + 1e-3) * data.step_bound(&identity));
-        let mut rng = crate::reach::directions::SplitMix64(3);
-        for _ in 0..50 {
-            // Random Q with |Q|_2 <= 1.
-            let a = Mat::from_fn(3, 3, |_, _| rng.normal());
-            let q = &a * a.transpose();
-            let q = &q / q.norm();
-            let (fine, coarse) = (data.step_bound(&q), merged.step_bound(&q));
+        assert_eq!(merged.step_roots.len(), 1);
+        assert!(merged.step_remainder - data.step_remainder <= 1e-9 * data.step_bound(&Mat::identity(3, 3)));
+        for (fine, coarse) in bounds_at_random_shapes(&data, &merged) {
             assert!(coarse >= fine * (1.0 - 1e-12), "{coarse} < {fine}");
-            assert!(coarse <= fine * 1.05, "{coarse} vs {fine}");
+            assert!(coarse <= fine * (1.0 + 1e-9), "{coarse} vs {fine}");
         }
+        // A turn of 1e-6 (far above COLLINEAR_REL) at every other step stops the exact runs.
+        let mut turned = data.clone();
+        for r in turned.step_roots.iter_mut().skip(1).step_by(2) {
+            r[(0, 0)] += 1e-6 * r.norm();
+        }
+        assert!(turned.merged(1e-3, 16).unwrap().step_roots.len() > 10);
     }
 
     #[test]
