@@ -21,14 +21,15 @@ use serde::Serialize;
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
 use crate::reach::parallel::{join, map_on_threads, thread_limit};
-use crate::reach::{ReachTube, TubeJob};
+use crate::reach::{compute_outer_tube, ReachTube, TubeJob};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::data::QuadratureCache;
 use crate::synth::encounter::{find_encounter, Encounter};
 use crate::synth::stage::MarginRow;
 use crate::synth::two_stage::{
-    part_one, part_one_row, part_two, part_two_row, part_two_support, with_new_control_set, Constraint,
+    part_one, part_one_row, part_two, part_two_row, part_two_support, with_new_control_set,
+    yielding_support_bound, Constraint,
 };
 use crate::synth::{SolveStatus, StageOutcome, StageProblem, SupportData};
 use crate::verify::{certify_pair, Hint, PairCertificate, WorldTube};
@@ -252,6 +253,21 @@ struct Planner<'a> {
     yielding_quadratures: QuadratureCache,
     /// The quadratures of the other aircraft's support data (Part II).
     other_quadratures: QuadratureCache,
+    /// The last Part I solved and what follows from it alone.
+    part_one_memo: Option<PartOneMemo>,
+}
+
+/// A solved Part I, B's final aircraft and B's per-step support bound along each constraint,
+/// kept for the next round: a round that only raised allowances poses the very same Part I
+/// (the same `k` and rows; Part I's rows do not depend on the allowances), so its solve, the
+/// bounds and B's final tube need not be computed again.
+struct PartOneMemo {
+    k: f64,
+    rows: usize,
+    problem: StageProblem,
+    outcome: StageOutcome,
+    b_final: PreparedAircraft,
+    b_bounds: Vec<f64>,
 }
 
 /// One round's synthesis (both stages) without verification.
@@ -260,6 +276,8 @@ struct Synthesis {
     part_one: StageOutcome,
     part_two: StageOutcome,
     finals: Option<Vec<PreparedAircraft>>,
+    /// Part I (and so B's final set) is the previous round's.
+    part_one_repeated: bool,
 }
 
 impl<'a> Planner<'a> {
@@ -274,6 +292,7 @@ impl<'a> Planner<'a> {
             part_two_supports: Vec::new(),
             yielding_quadratures: QuadratureCache::default(),
             other_quadratures: QuadratureCache::default(),
+            part_one_memo: None,
         };
         let first =
             Constraint { sample: encounter.sample, direction: encounter.l_star.clone(), allowance: 0.0 };
@@ -353,46 +372,67 @@ impl<'a> Planner<'a> {
         Ok(changed)
     }
 
-    fn synthesise(&self, k: f64) -> Result<Synthesis> {
+    fn synthesise(&mut self, k: f64) -> Result<Synthesis> {
         let (prepared, encounter) = (self.prepared, self.encounter);
         let (b, a) = (&prepared.aircraft[encounter.yielding], &prepared.aircraft[encounter.other]);
-        let first = part_one(self.method, k, self.part_one_rows.clone());
-        let part_one_outcome = first.solve()?;
-        let mut records = vec![StageRecord {
-            stage: "partI",
-            aircraft: b.name.clone(),
-            problem: first,
-            outcome: part_one_outcome.clone(),
-        }];
-        if !part_one_outcome.status.is_solved() {
-            return Ok(Synthesis { records, part_one: part_one_outcome, part_two: not_run(a), finals: None });
+        let rows = self.part_one_rows.len();
+        let part_one_repeated = self.part_one_memo.as_ref().is_some_and(|m| m.k == k && m.rows == rows);
+        if !part_one_repeated {
+            self.part_one_memo = None;
+            let first = part_one(self.method, k, self.part_one_rows.clone());
+            let outcome = first.solve()?;
+            if !outcome.status.is_solved() {
+                let records = vec![part_one_record(b, first, &outcome)];
+                let part_two = not_run(a);
+                return Ok(Synthesis {
+                    records,
+                    part_one: outcome,
+                    part_two,
+                    finals: None,
+                    part_one_repeated,
+                });
+            }
+            let b_final = with_new_control_set(b, &outcome)?;
+            // Each bounds B's new support step by step along its constraint: independent work.
+            let b_bounds = map_on_threads(self.constraints.iter().collect(), thread_limit(), |c| {
+                yielding_support_bound(prepared, &b_final, c)
+            })
+            .into_iter()
+            .collect::<Result<Vec<_>>>()?;
+            self.part_one_memo = Some(PartOneMemo { k, rows, problem: first, outcome, b_final, b_bounds });
         }
-        let b_final = with_new_control_set(b, &part_one_outcome)?;
-        // Each row bounds B's new support step by step along its constraint: independent work.
-        let pairs: Vec<_> = self.constraints.iter().zip(&self.part_two_supports).collect();
-        let rows = map_on_threads(pairs, thread_limit(), |(c, support)| {
-            part_two_row(prepared, encounter, c, support.clone(), &b_final)
-        })
-        .into_iter()
-        .collect::<Result<Vec<_>>>()?;
+        let Some(memo) = &self.part_one_memo else {
+            return Err(Error::new(ErrorCode::Numerical, "Part I has no solution to build on"));
+        };
+        let rows = (self.constraints.iter().zip(&self.part_two_supports).zip(&memo.b_bounds))
+            .map(|((c, support), &b_upper)| part_two_row(prepared, encounter, c, support.clone(), b_upper))
+            .collect();
         let second = part_two(self.method, rows);
         let part_two_outcome = second.solve()?;
-        records.push(StageRecord {
-            stage: "partII",
-            aircraft: a.name.clone(),
-            problem: second,
-            outcome: part_two_outcome.clone(),
-        });
+        let records = vec![
+            part_one_record(b, memo.problem.clone(), &memo.outcome),
+            StageRecord {
+                stage: "partII",
+                aircraft: a.name.clone(),
+                problem: second,
+                outcome: part_two_outcome.clone(),
+            },
+        ];
         let finals = if part_two_outcome.status.is_solved() {
             let mut finals = prepared.aircraft.clone();
             finals[encounter.other] = with_new_control_set(a, &part_two_outcome)?;
-            finals[encounter.yielding] = b_final;
+            finals[encounter.yielding] = memo.b_final.clone();
             Some(finals)
         } else {
             None
         };
-        Ok(Synthesis { records, part_one: part_one_outcome, part_two: part_two_outcome, finals })
+        let part_one = memo.outcome.clone();
+        Ok(Synthesis { records, part_one, part_two: part_two_outcome, finals, part_one_repeated })
     }
+}
+
+fn part_one_record(b: &PreparedAircraft, problem: StageProblem, outcome: &StageOutcome) -> StageRecord {
+    StageRecord { stage: "partI", aircraft: b.name.clone(), problem, outcome: outcome.clone() }
 }
 
 /// Per run of consecutive samples whose margin or following interval fails, the sample with the
@@ -455,13 +495,23 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
     let prepared = planner.prepared;
     let separation = prepared.scenario.separation;
     let mut rounds = 0;
+    let mut previous_tubes: Option<Vec<ReachTube>> = None;
     loop {
         rounds += 1;
         let synthesis = planner.synthesise(k)?;
         let Some(finals) = &synthesis.finals else {
             return Ok(Round { synthesis, certificate: None, tubes: None, rounds });
         };
-        let tubes = compute_outer_tubes(prepared, finals)?;
+        let tubes = match previous_tubes.take() {
+            // B's final set is the previous round's, and so is its tube.
+            Some(mut tubes) if synthesis.part_one_repeated => {
+                let other = planner.encounter.other;
+                tubes[other] =
+                    compute_outer_tube(&finals[other].problem, &prepared.grid, &finals[other].directions)?;
+                tubes
+            }
+            _ => compute_outer_tubes(prepared, finals)?,
+        };
         let worlds = world_tubes(finals, &tubes);
         let certificate = certify_worlds(&worlds, separation, &planner.hints())?;
         let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
@@ -478,6 +528,8 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
         if added == 0 && !raised {
             return Ok(Round { synthesis, certificate: Some(certificate), tubes: Some(tubes), rounds });
         }
+        drop(worlds);
+        previous_tubes = Some(tubes);
     }
 }
 
@@ -615,4 +667,32 @@ fn control_set_results(prepared: &PreparedScenario, s: &Synthesis) -> Vec<Contro
                 .map_or(0.0, |r| r.outcome.log_det),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{parse_scenario, prepare};
+
+    #[test]
+    fn a_round_that_only_raises_allowances_repeats_part_one_and_nothing_else_does() {
+        let s = parse_scenario(include_str!("../scenarios/quadrotor-pair.json")).unwrap();
+        let prepared = prepare(&s).unwrap();
+        let tubes = compute_outer_tubes(&prepared, &prepared.aircraft).unwrap();
+        let encounter = find_encounter(&prepared, &tubes).unwrap();
+        let mut planner = Planner::new(&prepared, &tubes, &encounter).unwrap();
+        let first = planner.synthesise(1.0).unwrap();
+        assert!(!first.part_one_repeated);
+        planner.constraints[0].allowance += 0.05;
+        let again = planner.synthesise(1.0).unwrap();
+        assert!(again.part_one_repeated);
+        // The kept Part I is the one posed afresh; Part II sees the raised allowance.
+        let fresh = part_one(planner.method, 1.0, planner.part_one_rows.clone()).solve().unwrap();
+        assert_eq!((&again.part_one.q, &again.part_one.shape_root), (&fresh.q, &fresh.shape_root));
+        assert!(again.part_two.log_det < first.part_two.log_det - 1e-3);
+        assert!(!planner.synthesise(0.5).unwrap().part_one_repeated);
+        let direction = vec![0.0, 1.0, 0.0];
+        planner.add(Constraint { sample: 150, direction, allowance: 0.0 }).unwrap();
+        assert!(!planner.synthesise(0.5).unwrap().part_one_repeated);
+    }
 }

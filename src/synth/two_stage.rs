@@ -117,23 +117,23 @@ pub fn part_two_support(
     stage_data(&a.problem, &a.model.embed_position(&towards_b), steps_to(prepared, constraint.sample), cache)
 }
 
-/// Part II's margin row for `constraint` against B's final set:
+/// Part II's margin row for `constraint` against B's final set, whose support along it is at
+/// most `b_upper` ([`yielding_support_bound`]):
 /// `-rho(-l | R_A(t)) - rho_up(l | R_B(t)) - d - allowance`, less [`MARGIN_SLACK`].
 pub fn part_two_row(
     prepared: &PreparedScenario,
     encounter: &Encounter,
     constraint: &Constraint,
     a_support: SupportData,
-    yielding_final: &PreparedAircraft,
-) -> Result<MarginRow> {
+    b_upper: f64,
+) -> MarginRow {
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
     let l_a = a.model.embed_position(&towards_b);
     let a_constant = a_support.constant + l_a.dot(&a.model.trim_at(prepared.grid.time(constraint.sample)));
-    let b_upper = yielding_support_bound(prepared, yielding_final, constraint)?;
     let offset = -a_constant - b_upper - prepared.scenario.separation - constraint.allowance;
     let slack = MARGIN_SLACK * (1.0 + offset.abs());
-    Ok(MarginRow { offset: offset - slack, support: a_support, sample: constraint.sample })
+    MarginRow { offset: offset - slack, support: a_support, sample: constraint.sample }
 }
 
 /// Part II from its rows.
