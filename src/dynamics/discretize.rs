@@ -115,6 +115,10 @@ fn base_step(a: &Mat, weights: &[Mat], h0: f64) -> Doubling {
     let mut power = Mat::identity(n, n); // (A h0)^k / k!
     for k in 1..SERIES_TERMS {
         power = &power * a * (h0 / k as f64);
+        if is_zero(&power) {
+            // A nilpotent `A` (a chain of integrators: a quadrotor's): every later term is zero.
+            break;
+        }
         phi_minus_identity += &power;
         phi_integral += &power * (h0 / (k + 1) as f64);
     }
@@ -126,12 +130,21 @@ fn base_step(a: &Mat, weights: &[Mat], h0: f64) -> Doubling {
             for k in 1..SERIES_TERMS {
                 let at = a * &term;
                 term = (&at + at.transpose()) * (h0 / k as f64);
+                if is_zero(&term) {
+                    break;
+                }
                 w += &term * (h0 / (k + 1) as f64);
             }
             symmetrize(&w)
         })
         .collect();
     Doubling { h: h0, phi_minus_identity, phi_integral, gramians }
+}
+
+/// Every entry is `0` (either sign): adding the matrix, or any later term of its series,
+/// changes nothing but the sign of zeros.
+fn is_zero(m: &Mat) -> bool {
+    m.iter().all(|&x| x == 0.0)
 }
 
 /// `D(2t) = 2 D + D^2`, `F(2t) = F + Phi F`, `W(2t) = W + Phi W Phi'` with `Phi = I + D`.
