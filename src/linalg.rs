@@ -60,18 +60,40 @@ pub fn sym_eigen(m: &Mat) -> Result<SymmetricEigen<f64, nalgebra::Dyn>> {
 
 /// The indices of `keys` in increasing order (decreasing if `descending`), ties in index
 /// order (a stable sort by `f64::total_cmp`). Every sort in the engine goes through this one
-/// instantiation: each other element type or comparator would add kilobytes of sorting code
-/// to the wasm module.
+/// function, a plain merge sort: the standard library's stable sort added kilobytes of code to
+/// the wasm module for each instantiation.
 pub fn stable_order(keys: &[f64], descending: bool) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..keys.len()).collect();
-    order.sort_by(|&a, &b| {
+    // `a` goes before `b` when its key is strictly less (greater if descending): ties keep
+    // their order, since the merge takes from the left run first.
+    let before = |a: usize, b: usize| {
         let ordering = keys[a].total_cmp(&keys[b]);
         if descending {
-            ordering.reverse()
+            ordering.is_gt()
         } else {
-            ordering
+            ordering.is_lt()
         }
-    });
+    };
+    let mut order: Vec<usize> = (0..keys.len()).collect();
+    let mut merged = vec![0; order.len()];
+    let mut width = 1;
+    while width < order.len() {
+        for (start, out) in (0..order.len()).step_by(2 * width).zip(merged.chunks_mut(2 * width)) {
+            let middle = (start + width).min(order.len());
+            let end = (start + 2 * width).min(order.len());
+            let (mut i, mut j) = (start, middle);
+            for slot in out.iter_mut() {
+                let take_right = j < end && (i >= middle || before(order[j], order[i]));
+                *slot = if take_right { order[j] } else { order[i] };
+                if take_right {
+                    j += 1;
+                } else {
+                    i += 1;
+                }
+            }
+        }
+        std::mem::swap(&mut order, &mut merged);
+        width *= 2;
+    }
     order
 }
 
@@ -212,6 +234,28 @@ mod tests {
         assert_eq!(stable_order(&keys, false), vec![1, 4, 3, 0, 2]);
         assert_eq!(stable_order(&keys, true), vec![0, 2, 3, 1, 4]);
         assert!(stable_order(&[], true).is_empty());
+    }
+
+    #[test]
+    fn stable_order_agrees_with_the_standard_stable_sort() {
+        let mut rng = crate::reach::directions::SplitMix64(7);
+        for len in [1, 2, 3, 7, 8, 9, 31, 64, 100, 257] {
+            // Few distinct keys, so that there are many ties; NaN and both zeros among them.
+            let palette = [f64::NAN, -0.0, 0.0, 1.5, -2.0, f64::INFINITY, 3.0];
+            let keys: Vec<f64> = (0..len).map(|_| palette[(rng.next_u64() % 7) as usize]).collect();
+            for descending in [false, true] {
+                let mut expected: Vec<usize> = (0..len).collect();
+                expected.sort_by(|&a, &b| {
+                    let o = keys[a].total_cmp(&keys[b]);
+                    if descending {
+                        o.reverse()
+                    } else {
+                        o
+                    }
+                });
+                assert_eq!(stable_order(&keys, descending), expected, "{len} {descending}");
+            }
+        }
     }
 
     #[test]

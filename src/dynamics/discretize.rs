@@ -144,7 +144,7 @@ fn base_step(a: &Mat, weights: &[Mat], h0: f64) -> Doubling {
 /// Every entry is `0` (either sign): adding the matrix, or any later term of its series,
 /// changes nothing but the sign of zeros.
 fn is_zero(m: &Mat) -> bool {
-    m.iter().all(|&x| x == 0.0)
+    m.as_slice().iter().all(|&x| x == 0.0)
 }
 
 /// `D(2t) = 2 D + D^2`, `F(2t) = F + Phi F`, `W(2t) = W + Phi W Phi'` with `Phi = I + D`.
