@@ -448,9 +448,40 @@ fn build_directions(spec: &DirectionSpec, n: usize) -> Result<Vec<Vector>> {
     }
 }
 
-/// The initial directions `l0 = e^{A' T} l` of directions `l` given at the end `T` of the grid,
-/// normalised after every sample step so that no growth of `e^{A' T}` can overflow.
+/// How many results [`directions_at_start`] keeps.
+const CACHED_STARTS: usize = 8;
+
+/// One kept result: `A`, the sample step's bits, the sample count, the directions at the end
+/// (flat), and the directions at the start.
+type Start = ((Vec<f64>, u64, usize, Vec<f64>), Vec<Vector>);
+
+/// The results computed so far, newest last.
+static STARTS: std::sync::Mutex<Vec<Start>> = std::sync::Mutex::new(Vec::new());
+
+/// The initial directions `l0 = e^{A' T} l` of directions `l` given at the end `T` of the grid.
+/// Carrying them back costs `samples n^2` per direction, 40% of a quadrotor `reach` (0.75 ms
+/// natively), and a page or a host asks for the same ones at every edit that keeps the model
+/// and the grid, so the last [`CACHED_STARTS`] results are kept (like the default draws).
 fn directions_at_start(at_end: Vec<Vector>, a: &Mat, grid: &TimeGrid) -> Result<Vec<Vector>> {
+    let flat = at_end.iter().flat_map(|l| l.iter().copied()).collect();
+    let key = (a.as_slice().to_vec(), grid.sample_step().to_bits(), grid.samples, flat);
+    // A poisoned lock only means another call panicked; the kept results are still whole.
+    let lock = || STARTS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, start)) = lock().iter().find(|(k, _)| *k == key) {
+        return Ok(start.clone());
+    }
+    let start = carried_to_start(at_end, a, grid)?;
+    let mut starts = lock();
+    if starts.len() == CACHED_STARTS {
+        starts.remove(0);
+    }
+    starts.push((key, start.clone()));
+    Ok(start)
+}
+
+/// [`directions_at_start`] computed: normalised after every sample step so that no growth of
+/// `e^{A' T}` can overflow.
+fn carried_to_start(at_end: Vec<Vector>, a: &Mat, grid: &TimeGrid) -> Result<Vec<Vector>> {
     let step_transpose = expm(a, grid.sample_step())?.transpose();
     let mut next = Vector::zeros(a.nrows());
     at_end
@@ -488,4 +519,30 @@ fn checked_direction(v: &[f64], n: usize) -> Result<Vector> {
         return Err(Error::new(ErrorCode::OutOfRange, "a direction must be non-zero"));
     }
     Ok(l / norm)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::quadrotor::{hover_model, QuadrotorParams};
+
+    #[test]
+    fn kept_directions_at_start_are_the_computed_ones_for_their_own_key_only() {
+        let a = hover_model(&QuadrotorParams::default()).unwrap().a;
+        let at_end = default_directions(10, 5);
+        let grid = TimeGrid::new(5.0, 200, 1).unwrap();
+        let computed = carried_to_start(at_end.clone(), &a, &grid).unwrap();
+        assert_eq!(directions_at_start(at_end.clone(), &a, &grid).unwrap(), computed);
+        // Asked again (kept) and for another grid or another A (not kept for them).
+        assert_eq!(directions_at_start(at_end.clone(), &a, &grid).unwrap(), computed);
+        let shorter = TimeGrid::new(2.5, 100, 1).unwrap();
+        let other_grid = directions_at_start(at_end.clone(), &a, &shorter).unwrap();
+        assert_eq!(other_grid, carried_to_start(at_end.clone(), &a, &shorter).unwrap());
+        assert_ne!(other_grid, computed);
+        let mut coupled = a.clone();
+        coupled[(0, 5)] += 0.3;
+        let other_model = directions_at_start(at_end.clone(), &coupled, &grid).unwrap();
+        assert_eq!(other_model, carried_to_start(at_end, &coupled, &grid).unwrap());
+        assert_ne!(other_model, computed);
+    }
 }
