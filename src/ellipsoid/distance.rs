@@ -60,6 +60,78 @@ struct Bounds {
     direction: Vector,
 }
 
+/// The bounds at an iterate `(w1, w2)`, with buffers for the points and directions: the same
+/// operations, in the same order, as `p = c1 + S1 w1`, `q = c2 + S2 w2`, `upper = |q - p|`,
+/// `l = (q - p) / |q - p|`, `lower = <l, c2 - c1> - |S1 l| - |S2 l| - margin`.
+struct Evaluator<'a> {
+    c1: &'a Vector,
+    c2: &'a Vector,
+    c2_minus_c1: Vector,
+    s1: &'a Mat,
+    s2: &'a Mat,
+    margin: f64,
+    p: Vector,
+    q: Vector,
+    l: Vector,
+    product: Vector,
+}
+
+impl<'a> Evaluator<'a> {
+    fn new(c1: &'a Vector, c2: &'a Vector, s1: &'a Mat, s2: &'a Mat, margin: f64) -> Self {
+        let zeros = Vector::zeros(c1.len());
+        Evaluator {
+            c1,
+            c2,
+            c2_minus_c1: c2 - c1,
+            s1,
+            s2,
+            margin,
+            p: zeros.clone(),
+            q: zeros.clone(),
+            l: zeros.clone(),
+            product: zeros,
+        }
+    }
+
+    /// Updates `best` with the bounds at `(w1, w2)`.
+    fn evaluate(&mut self, w1: &Vector, w2: &Vector, best: &mut Bounds) {
+        self.s1.mul_to(w1, &mut self.p);
+        self.p.iter_mut().zip(self.c1.iter()).for_each(|(p, c)| *p += c);
+        self.s2.mul_to(w2, &mut self.q);
+        self.q.iter_mut().zip(self.c2.iter()).for_each(|(q, c)| *q += c);
+        self.l.iter_mut().zip(self.q.iter().zip(self.p.iter())).for_each(|(l, (q, p))| *l = q - p);
+        let gap = self.l.norm();
+        if gap < best.upper {
+            best.upper = gap;
+            best.p.copy_from(&self.p);
+            best.q.copy_from(&self.q);
+        }
+        if !normalise_or_zero(&mut self.l) {
+            return;
+        }
+        self.s1.mul_to(&self.l, &mut self.product);
+        let first = self.product.norm();
+        self.s2.mul_to(&self.l, &mut self.product);
+        let lower = self.l.dot(&self.c2_minus_c1) - first - self.product.norm() - self.margin;
+        if lower > best.lower {
+            best.lower = lower;
+            best.direction.copy_from(&self.l);
+        }
+    }
+}
+
+/// [`unit_or_zero`] in place; whether `v` is non-zero afterwards.
+fn normalise_or_zero(v: &mut Vector) -> bool {
+    let length = v.norm();
+    *v /= length;
+    if length > 0.0 && v.iter().all(|x| x.is_finite()) {
+        v.iter().any(|&x| x != 0.0)
+    } else {
+        v.fill(0.0);
+        false
+    }
+}
+
 impl Ellipsoid {
     /// Distance to `other`, as a certified bracket with witnesses, or an intersection witness.
     ///
@@ -102,24 +174,8 @@ impl Ellipsoid {
             direction: l0,
         };
         let lipschitz = 2.0 * (top1 + top2);
-        let evaluate = |w1: &Vector, w2: &Vector, best: &mut Bounds| {
-            let p = c1 + &s1 * w1;
-            let q = c2 + &s2 * w2;
-            let gap = (&q - &p).norm();
-            if gap < best.upper {
-                best.upper = gap;
-                best.p = p.clone();
-                best.q = q.clone();
-            }
-            let l = unit_or_zero(&(&q - &p));
-            if l.iter().any(|&v| v != 0.0) {
-                let lower = l.dot(&(c2 - c1)) - (&s1 * &l).norm() - (&s2 * &l).norm() - margin;
-                if lower > best.lower {
-                    best.lower = lower;
-                    best.direction = l;
-                }
-            }
-        };
+        let mut evaluator = Evaluator::new(c1, c2, &s1, &s2, margin);
+        let mut evaluate = |w1: &Vector, w2: &Vector, best: &mut Bounds| evaluator.evaluate(w1, w2, best);
         let verdict = |best: &Bounds| -> Option<Proximity> {
             if best.lower > 0.0 && best.upper - best.lower <= GAP_REL * scale {
                 Some(separated(best))
@@ -137,27 +193,51 @@ impl Ellipsoid {
         if lipschitz > 0.0 && lipschitz.is_finite() {
             let step = 1.0 / lipschitz;
             let (mut y1, mut y2) = (w1.clone(), w2.clone());
+            // Buffers for every iteration (this loop can run thousands of times; in wasm the
+            // allocations of the expression form were most of it). Each entry is computed by the
+            // same operations, in the same order, as `r = d + S1 y1 - S2 y2`,
+            // `next1 = y1 - (S1 r) 2 step`, `next2 = y2 + (S2 r) 2 step`, `y = next + (next - w) beta`.
+            let (mut a, mut b, mut r) = (d.clone(), d.clone(), d.clone());
+            let (mut next1, mut next2) = (w1.clone(), w2.clone());
             let mut t = 1.0_f64;
             for _ in 0..MAX_ITER {
-                let r = &d + &s1 * &y1 - &s2 * &y2;
-                let next1 = project_unit_ball(&y1 - (&s1 * &r) * (2.0 * step));
-                let next2 = project_unit_ball(&y2 + (&s2 * &r) * (2.0 * step));
+                s1.mul_to(&y1, &mut a);
+                s2.mul_to(&y2, &mut b);
+                r.iter_mut()
+                    .zip(d.iter().zip(a.iter().zip(b.iter())))
+                    .for_each(|(r, (d, (a, b)))| *r = d + a - b);
+                s1.mul_to(&r, &mut a);
+                s2.mul_to(&r, &mut b);
+                next1
+                    .iter_mut()
+                    .zip(y1.iter().zip(a.iter()))
+                    .for_each(|(n, (y, a))| *n = y - a * (2.0 * step));
+                next2
+                    .iter_mut()
+                    .zip(y2.iter().zip(b.iter()))
+                    .for_each(|(n, (y, b))| *n = y + b * (2.0 * step));
+                project_onto_unit_ball(&mut next1);
+                project_onto_unit_ball(&mut next2);
                 evaluate(&next1, &next2, &mut best);
                 if let Some(answer) = verdict(&best) {
                     return Ok(answer);
                 }
                 // Gradient restart (O'Donoghue & Candès): drop the momentum when it points
                 // uphill, which recovers linear convergence on the well-conditioned cases.
-                let uphill = (&y1 - &next1).dot(&(&next1 - &w1)) + (&y2 - &next2).dot(&(&next2 - &w2));
+                let uphill = difference_dot(&y1, &next1, &w1) + difference_dot(&y2, &next2, &w2);
                 if uphill > 0.0 {
                     t = 1.0;
                 }
                 let t_next = 0.5 * (1.0 + (1.0 + 4.0 * t * t).sqrt());
                 let beta = (t - 1.0) / t_next;
-                y1 = &next1 + (&next1 - &w1) * beta;
-                y2 = &next2 + (&next2 - &w2) * beta;
-                w1 = next1;
-                w2 = next2;
+                y1.iter_mut()
+                    .zip(next1.iter().zip(w1.iter()))
+                    .for_each(|(y, (n, w))| *y = n + (n - w) * beta);
+                y2.iter_mut()
+                    .zip(next2.iter().zip(w2.iter()))
+                    .for_each(|(y, (n, w))| *y = n + (n - w) * beta);
+                std::mem::swap(&mut w1, &mut next1);
+                std::mem::swap(&mut w2, &mut next2);
                 t = t_next;
             }
         }
@@ -219,14 +299,20 @@ fn unit_or_zero(v: &Vector) -> Vector {
     }
 }
 
-/// Euclidean projection onto the closed unit ball.
-fn project_unit_ball(w: Vector) -> Vector {
+/// Euclidean projection onto the closed unit ball, in place.
+fn project_onto_unit_ball(w: &mut Vector) {
     let length = w.norm();
     if length > 1.0 {
-        w / length
-    } else {
-        w
+        *w /= length;
     }
+}
+
+/// `(y - next) . (next - w)`, as the dot product of the two differences.
+fn difference_dot(y: &Vector, next: &Vector, w: &Vector) -> f64 {
+    let (mut u, mut v) = (y.clone(), next.clone());
+    u -= next;
+    v -= w;
+    u.dot(&v)
 }
 
 #[cfg(test)]
