@@ -188,7 +188,10 @@ fn tail(x: f64, order: usize) -> f64 {
 /// diagonals a twentieth of that).
 fn external_variances(tube: &ReachTube) -> Vec<f64> {
     let mut out = tube.external_diagonals();
-    out.iter_mut().for_each(|v| *v = v.max(0.0));
+    // Comparisons rather than `f64::max` and `min` in these loops over every shape: in wasm
+    // those are calls (their NaN rule is not the instruction's), a few percent of a `solve`.
+    // `x > 0` is false for NaN, which `max` also maps to 0.
+    out.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
     out
 }
 
@@ -199,7 +202,10 @@ fn least_variances(tube: &ReachTube, variances: &[f64]) -> Vec<f64> {
     let mut least = vec![f64::INFINITY; per_direction];
     for direction in variances.chunks_exact(per_direction.max(1)) {
         for (v, &x) in least.iter_mut().zip(direction) {
-            *v = v.min(x);
+            // The variances are never NaN (see `external_variances`).
+            if x < *v {
+                *v = x;
+            }
         }
     }
     least
@@ -231,7 +237,10 @@ fn scaled_radii(tube: &ReachTube, scale: &Vector, variances: &[f64]) -> Vec<f64>
     for direction in variances.chunks_exact(n * tube.sample_count()) {
         for (least, sample) in spread.iter_mut().zip(direction.chunks_exact(n)) {
             let value = sample.iter().zip(scale.iter()).map(|(v, s)| v / (s * s)).sum::<f64>().sqrt();
-            *least = least.min(value);
+            // `min` keeps `least` where `value` is NaN; so does this.
+            if value < *least {
+                *least = value;
+            }
         }
     }
     spread
