@@ -77,10 +77,16 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
     map_on_threads(reserved, threads, |(job, storage)| one(job, 1, storage)).into_iter().collect()
 }
 
-/// `v` as `len` zeros (reusing its allocation when it is large enough).
+/// `v` as `len` zeros (reusing its allocation when it is large enough), copied from a block
+/// of zeros: in wasm `resize` wrote them one by one (the loop is not turned into a fill at
+/// the package's `opt-level = "s"`), 2.7% of a `solve` there.
 fn zeros(mut v: Vec<f64>, len: usize) -> Vec<f64> {
+    static ZERO_BLOCK: [f64; 1024] = [0.0; 1024];
     v.clear();
-    v.resize(len, 0.0);
+    v.reserve_exact(len);
+    while v.len() < len {
+        v.extend_from_slice(&ZERO_BLOCK[..(len - v.len()).min(ZERO_BLOCK.len())]);
+    }
     v
 }
 
