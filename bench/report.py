@@ -303,7 +303,7 @@ def cvxpy_section(cv, native) -> list[str]:
     return out
 
 
-NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 2026-12-16)
+NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 2026-12-16 and -17)
 
 - Reach (one thread, quadrotor): the lane kernels are nearly all of it, now compiled for
   AVX-512F at run time (the same bits as SSE2 and wasm; 15-25% faster than SSE2 here). The
@@ -324,15 +324,17 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
 - Certificate: for the samples the externals alone do not prove, the rigorous per-step bound
   (`O(k)` per direction at sample `k`) and the random search for a separating direction.
 - Synthesis: `solve` runs rounds of Part I + Part II, the final tubes (outer only) and their
-  certificates. On the quadrotor scenario (perf call graphs, both threads' samples) Clarabel is
-  43% (11 conic programs of up to 180 variables and 700 rows, 15-23 interior-point iterations
-  each, first run without iterative refinement: the KKT factorisations 8%, one AMD ordering per
-  program 5%, the triangular solves 5%, the PSD cones' eigenvalues 3%), the certificates 19%
-  (a pair's samples in blocks of 25 on both threads, the initial certificate beside the
-  planning; the direction search 6%, the interval bounds' set-up 5%, the rigorous bounds from
-  3 x 3 forms 3%), the tubes 14%, the support data 8%. The conic programs run one after the
-  other on one thread: on two cores they are about half of the wall time, the floor of this
-  round structure.
+  certificates; the quadrotor runs six rounds (three at `k = 1`, whose third Part II is
+  infeasible, three at `k = 0.25`), ten conic programs (the last round repeats its Part I,
+  which is kept). Since every row of the quadrotor's programs is one second-order cone (the
+  steps' roots are parallel along its horizontal directions: 80 rows, 24 variables; they were
+  700 and 180), Clarabel is about a fifth of a one-thread `solve` (perf, 2026-12-17: about
+  1 ms per program, 15-23 iterations; the PSD cones' eigenvalues for the step lengths 5%, the
+  KKT factorisations 4%), the certificates 31% (the direction search at failing samples 10%,
+  the interval bounds' set-up 6% and their growth 5%, the rigorous 3 x 3 bounds 4%), the
+  tubes 20% (zeroing their storage 5%), the support data of the constraints 16%. In wasm (one
+  thread, Node's profiler) the certificates are 36% and the initial one 13% more (natively
+  it runs beside the planning), Part I and II 24%, the tubes 21%.
 """
 
 
