@@ -14,30 +14,58 @@ const REPULSION_BUDGET: f64 = 2e7;
 /// Most repulsion rounds.
 const MAX_ROUNDS: usize = 60;
 
-/// How many `(n, count)` draws [`default_directions`] keeps (at most 512 x 64 numbers each).
-const CACHED_DRAWS: usize = 8;
+/// How many sets of directions [`kept_directions`] keeps (a default draw is at most 512 x 64
+/// numbers).
+const KEPT_SETS: usize = 16;
 
-/// One kept draw: `(n, count)` and its directions.
-type Draw = ((usize, usize), Vec<Vector>);
+/// One kept set of directions and the key of what it was computed from.
+type Kept = (Vec<u64>, Vec<Vector>);
 
-/// The draws made so far, newest last.
-static DRAWS: std::sync::Mutex<Vec<Draw>> = std::sync::Mutex::new(Vec::new());
+/// The sets computed so far, newest last.
+static KEPT: std::sync::Mutex<Vec<Kept>> = std::sync::Mutex::new(Vec::new());
+
+/// The directions computed for `key` (the bits of everything they depend on, led by a tag of
+/// the kind of computation), by `compute` the first time. A page or a host asks for the same
+/// directions at every edit; the last [`KEPT_SETS`] sets are kept. One cache for every kind,
+/// so that the wasm module has one copy of its code.
+pub fn kept_directions<E>(
+    key: Vec<u64>,
+    compute: impl FnOnce() -> std::result::Result<Vec<Vector>, E>,
+) -> std::result::Result<Vec<Vector>, E> {
+    if let Some(found) = find_kept(&key) {
+        return Ok(found);
+    }
+    let directions = compute()?;
+    keep(key, directions.clone());
+    Ok(directions)
+}
+
+fn kept_sets() -> std::sync::MutexGuard<'static, Vec<Kept>> {
+    // A poisoned lock only means another call panicked; the kept sets are still whole.
+    KEPT.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn find_kept(key: &[u64]) -> Option<Vec<Vector>> {
+    kept_sets().iter().find(|(k, _)| k == key).map(|(_, d)| d.clone())
+}
+
+fn keep(key: Vec<u64>, directions: Vec<Vector>) {
+    let mut kept = kept_sets();
+    if kept.len() == KEPT_SETS {
+        kept.remove(0);
+    }
+    kept.push((key, directions));
+}
 
 /// `count` unit directions in `R^n`, deterministic, well spread up to sign. The repulsion costs
-/// `count^2 n` per round (about 10 ms for 30 directions in 10-D in wasm), and a page or a host
-/// asks for the same draw at every edit, so the last [`CACHED_DRAWS`] draws are kept.
+/// `count^2 n` per round (about 10 ms for 30 directions in 10-D in wasm): the draws are kept
+/// ([`kept_directions`]).
 pub fn default_directions(n: usize, count: usize) -> Vec<Vector> {
-    // A poisoned lock only means another call panicked; the cached draws are still whole.
-    let mut draws = DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some((_, dirs)) = draws.iter().find(|(key, _)| *key == (n, count)) {
-        return dirs.clone();
+    let key = vec![0, n as u64, count as u64];
+    match kept_directions(key, || Ok::<_, std::convert::Infallible>(draw_directions(n, count))) {
+        Ok(directions) => directions,
+        Err(never) => match never {},
     }
-    let dirs = draw_directions(n, count);
-    if draws.len() == CACHED_DRAWS {
-        draws.remove(0);
-    }
-    draws.push(((n, count), dirs.clone()));
-    dirs
 }
 
 fn draw_directions(n: usize, count: usize) -> Vec<Vector> {

@@ -10,6 +10,7 @@ use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
 use crate::limits;
 use crate::linalg::{check_finite, Mat, Vector};
+use crate::reach::directions::kept_directions;
 use crate::reach::{default_directions, ReachProblem, TimeGrid};
 
 /// Default number of directions.
@@ -448,35 +449,13 @@ fn build_directions(spec: &DirectionSpec, n: usize) -> Result<Vec<Vector>> {
     }
 }
 
-/// How many results [`directions_at_start`] keeps.
-const CACHED_STARTS: usize = 8;
-
-/// One kept result: `A`, the sample step's bits, the sample count, the directions at the end
-/// (flat), and the directions at the start.
-type Start = ((Vec<f64>, u64, usize, Vec<f64>), Vec<Vector>);
-
-/// The results computed so far, newest last.
-static STARTS: std::sync::Mutex<Vec<Start>> = std::sync::Mutex::new(Vec::new());
-
 /// The initial directions `l0 = e^{A' T} l` of directions `l` given at the end `T` of the grid.
 /// Carrying them back costs `samples n^2` per direction, 40% of a quadrotor `reach` (0.75 ms
-/// natively), and a page or a host asks for the same ones at every edit that keeps the model
-/// and the grid, so the last [`CACHED_STARTS`] results are kept (like the default draws).
+/// natively), so the results are kept like the default draws ([`kept_directions`]).
 fn directions_at_start(at_end: Vec<Vector>, a: &Mat, grid: &TimeGrid) -> Result<Vec<Vector>> {
-    let flat = at_end.iter().flat_map(|l| l.iter().copied()).collect();
-    let key = (a.as_slice().to_vec(), grid.sample_step().to_bits(), grid.samples, flat);
-    // A poisoned lock only means another call panicked; the kept results are still whole.
-    let lock = || STARTS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some((_, start)) = lock().iter().find(|(k, _)| *k == key) {
-        return Ok(start.clone());
-    }
-    let start = carried_to_start(at_end, a, grid)?;
-    let mut starts = lock();
-    if starts.len() == CACHED_STARTS {
-        starts.remove(0);
-    }
-    starts.push((key, start.clone()));
-    Ok(start)
+    let mut key = vec![1, grid.samples as u64, grid.sample_step().to_bits(), a.nrows() as u64];
+    key.extend(a.iter().chain(at_end.iter().flat_map(|l| l.iter())).map(|x| x.to_bits()));
+    kept_directions(key, || carried_to_start(at_end, a, grid))
 }
 
 /// [`directions_at_start`] computed: normalised after every sample step so that no growth of
