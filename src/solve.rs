@@ -376,33 +376,33 @@ impl<'a> Planner<'a> {
         let (prepared, encounter) = (self.prepared, self.encounter);
         let (b, a) = (&prepared.aircraft[encounter.yielding], &prepared.aircraft[encounter.other]);
         let rows = self.part_one_rows.len();
-        let part_one_repeated = self.part_one_memo.as_ref().is_some_and(|m| m.k == k && m.rows == rows);
-        if !part_one_repeated {
-            self.part_one_memo = None;
-            let first = part_one(self.method, k, self.part_one_rows.clone());
-            let outcome = first.solve()?;
-            if !outcome.status.is_solved() {
-                let records = vec![part_one_record(b, first, &outcome)];
-                let part_two = not_run(a);
-                return Ok(Synthesis {
-                    records,
-                    part_one: outcome,
-                    part_two,
-                    finals: None,
-                    part_one_repeated,
-                });
+        let repeated = self.part_one_memo.take().filter(|m| m.k == k && m.rows == rows);
+        let part_one_repeated = repeated.is_some();
+        let memo = match repeated {
+            Some(memo) => memo,
+            None => {
+                let first = part_one(self.method, k, self.part_one_rows.clone());
+                let outcome = first.solve()?;
+                if !outcome.status.is_solved() {
+                    let records = vec![part_one_record(b, first, &outcome)];
+                    let part_two = not_run(a);
+                    return Ok(Synthesis {
+                        records,
+                        part_one: outcome,
+                        part_two,
+                        finals: None,
+                        part_one_repeated,
+                    });
+                }
+                let b_final = with_new_control_set(b, &outcome)?;
+                // Each bounds B's new support step by step along its constraint: independent work.
+                let b_bounds = map_on_threads(self.constraints.iter().collect(), thread_limit(), |c| {
+                    yielding_support_bound(prepared, &b_final, c)
+                })
+                .into_iter()
+                .collect::<Result<Vec<_>>>()?;
+                PartOneMemo { k, rows, problem: first, outcome, b_final, b_bounds }
             }
-            let b_final = with_new_control_set(b, &outcome)?;
-            // Each bounds B's new support step by step along its constraint: independent work.
-            let b_bounds = map_on_threads(self.constraints.iter().collect(), thread_limit(), |c| {
-                yielding_support_bound(prepared, &b_final, c)
-            })
-            .into_iter()
-            .collect::<Result<Vec<_>>>()?;
-            self.part_one_memo = Some(PartOneMemo { k, rows, problem: first, outcome, b_final, b_bounds });
-        }
-        let Some(memo) = &self.part_one_memo else {
-            return Err(Error::new(ErrorCode::Numerical, "Part I has no solution to build on"));
         };
         let rows = (self.constraints.iter().zip(&self.part_two_supports).zip(&memo.b_bounds))
             .map(|((c, support), &b_upper)| part_two_row(prepared, encounter, c, support.clone(), b_upper))
@@ -427,6 +427,7 @@ impl<'a> Planner<'a> {
             None
         };
         let part_one = memo.outcome.clone();
+        self.part_one_memo = Some(memo);
         Ok(Synthesis { records, part_one, part_two: part_two_outcome, finals, part_one_repeated })
     }
 }

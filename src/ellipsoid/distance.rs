@@ -120,7 +120,8 @@ impl<'a> Evaluator<'a> {
     }
 }
 
-/// [`unit_or_zero`] in place; whether `v` is non-zero afterwards.
+/// `v <- v / |v|`, or the zero vector if `v` is zero or too small to normalise; whether `v`
+/// is non-zero afterwards.
 fn normalise_or_zero(v: &mut Vector) -> bool {
     let length = v.norm();
     *v /= length;
@@ -224,7 +225,8 @@ impl Ellipsoid {
                 }
                 // Gradient restart (O'Donoghue & Candès): drop the momentum when it points
                 // uphill, which recovers linear convergence on the well-conditioned cases.
-                let uphill = difference_dot(&y1, &next1, &w1) + difference_dot(&y2, &next2, &w2);
+                let uphill = difference_dot(&y1, &next1, &w1, (&mut a, &mut r))
+                    + difference_dot(&y2, &next2, &w2, (&mut a, &mut r));
                 if uphill > 0.0 {
                     t = 1.0;
                 }
@@ -290,13 +292,9 @@ fn sqrt_and_top(m: &Mat) -> Result<(Mat, f64)> {
 
 /// `v / |v|`, or the zero vector if `v` is zero or too small to normalise.
 fn unit_or_zero(v: &Vector) -> Vector {
-    let length = v.norm();
-    let unit = v / length;
-    if length > 0.0 && unit.iter().all(|x| x.is_finite()) {
-        unit
-    } else {
-        Vector::zeros(v.len())
-    }
+    let mut unit = v.clone();
+    normalise_or_zero(&mut unit);
+    unit
 }
 
 /// Euclidean projection onto the closed unit ball, in place.
@@ -307,12 +305,13 @@ fn project_onto_unit_ball(w: &mut Vector) {
     }
 }
 
-/// `(y - next) . (next - w)`, as the dot product of the two differences.
-fn difference_dot(y: &Vector, next: &Vector, w: &Vector) -> f64 {
-    let (mut u, mut v) = (y.clone(), next.clone());
-    u -= next;
-    v -= w;
-    u.dot(&v)
+/// `(y - next) . (next - w)`, as the dot product of the two differences, formed in `buffers`.
+fn difference_dot(y: &Vector, next: &Vector, w: &Vector, (u, v): (&mut Vector, &mut Vector)) -> f64 {
+    u.copy_from(y);
+    *u -= next;
+    v.copy_from(next);
+    *v -= w;
+    u.dot(v)
 }
 
 #[cfg(test)]
