@@ -401,6 +401,16 @@ fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lan
     coef
 }
 
+/// `v` as `len` zeros, reusing its allocation when it is large enough: a tube's storage before
+/// its batches write it ([`BatchOutput`] writes only the pattern's entries of the external
+/// shapes). Here, in the crate compiled for speed, `resize` becomes one fill (`memory.fill` in
+/// wasm); in reachguard's size-optimised wasm it wrote the zeros one by one.
+pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
+    v.clear();
+    v.resize(len, 0.0);
+    v
+}
+
 /// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
 /// in reachguard's `ReachTube` (`internal` empty for an outer-only tube). Only the pattern's
 /// entries of the external shapes are written: the others must already be zero.

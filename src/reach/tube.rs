@@ -7,7 +7,7 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
-use reachguard_kernels::batch::{propagate_batch_with, BatchOutput, Isa, Start, Steps};
+use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, Start, Steps};
 
 use super::lanes::{
     least_lane_form, packed_quad_form, sparse_dot, unpack, with_nonzero_products, with_products, Packing,
@@ -77,19 +77,6 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
     map_on_threads(reserved, threads, |(job, storage)| one(job, 1, storage)).into_iter().collect()
 }
 
-/// `v` as `len` zeros (reusing its allocation when it is large enough), copied from a block
-/// of zeros: in wasm `resize` wrote them one by one (the loop is not turned into a fill at
-/// the package's `opt-level = "s"`), 2.7% of a `solve` there.
-fn zeros(mut v: Vec<f64>, len: usize) -> Vec<f64> {
-    static ZERO_BLOCK: [f64; 1024] = [0.0; 1024];
-    v.clear();
-    v.reserve_exact(len);
-    while v.len() < len {
-        v.extend_from_slice(&ZERO_BLOCK[..(len - v.len()).min(ZERO_BLOCK.len())]);
-    }
-    v
-}
-
 /// [`compute_tube`] without the internal approximations (`internal` is empty; the inner
 /// accessors must not be called): what the verifier needs, at about half the cost.
 pub fn compute_outer_tube(
@@ -144,9 +131,9 @@ fn compute_tube_parts(
         n,
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
-        good_curves: zeros(storage.good_curves, initial.len() * samples * n),
-        external: zeros(storage.external, initial.len() * samples * np),
-        internal: zeros(storage.internal, shapes),
+        good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
+        external: zeroed(storage.external, initial.len() * samples * np),
+        internal: zeroed(storage.internal, shapes),
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
