@@ -156,9 +156,9 @@ type Args<'a, 'b, 'c> = (&'a StepMatrices, Start<'a>, Steps, &'a [Vector], &'b m
 pub enum Isa {
     /// The target's default features.
     Baseline,
-    /// x86-64 AVX2: a lane of eight `f64` in two 256-bit registers.
+    /// x86-64 AVX2: a lane of [`LANES`] `f64` in 256-bit registers.
     Avx2,
-    /// x86-64 AVX-512F: a lane in one 512-bit register.
+    /// x86-64 AVX-512F: a lane in 512-bit registers.
     Avx512,
 }
 

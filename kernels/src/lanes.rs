@@ -17,7 +17,16 @@
 
 use crate::Mat;
 
-/// Good curves advanced together: eight `f64`, four 128-bit vector registers (two 256-bit).
+/// Good curves advanced together. Natively sixteen `f64` (four 256-bit registers, two 512-bit):
+/// each lane's sums keep their order, so independent chains come only from more lanes, and the
+/// adds of four registers no longer wait on each other's latency (the quadrotor's tubes took
+/// 1.82-1.87 against 2.07-2.09 ms with eight). In wasm eight (four 128-bit registers): V8 has
+/// sixteen vector registers, and sixteen lanes were no faster there and 1.1 KB larger gzipped.
+/// The count changes no result: every lane is computed alone.
+#[cfg(not(target_arch = "wasm32"))]
+pub const LANES: usize = 16;
+/// See the native [`LANES`].
+#[cfg(target_arch = "wasm32")]
 pub const LANES: usize = 8;
 
 /// One value per good curve of a batch.
@@ -313,7 +322,7 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
 
 /// `min` over groups and lanes of `sum_e x_e ll_e`, for shapes stored [`LANES`] to a group,
 /// entry-major (`groups[g * ll.len() + e][t]`): the least quadratic form of
-/// many shapes along one direction, eight shapes per multiply-add. Each shape's sum keeps its
+/// many shapes along one direction, [`LANES`] shapes per multiply-add. Each shape's sum keeps its
 /// order (the bits of a [`dot`]); `+inf` for no group (and for an empty `ll`, where the
 /// groups cannot say how many shapes there are: callers handle `0 x 0` shapes themselves).
 pub fn least_lane_form(groups: &[Lane], ll: &[f64]) -> f64 {

@@ -261,7 +261,7 @@ fn worker_threads(batches: usize, work: usize) -> usize {
 /// packed) with the world centre: the support along a position direction costs `D p^2`
 /// instead of `D n^2`, which is what the searches for separating directions spend their time on.
 /// The blocks are stored in groups of [`LANES`] directions, entry-major, so that one direction
-/// `l` meets eight shapes per multiply-add (each shape's sum keeps its order: the same bits as
+/// `l` meets [`LANES`] shapes per multiply-add (each shape's sum keeps its order: the same bits as
 /// one shape at a time).
 pub struct PositionExternals {
     packing: Packing,
@@ -610,8 +610,8 @@ mod tests {
     fn position_supports_and_the_rigorous_bound_match_their_dense_forms() {
         let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
         s.samples = 12;
-        // 13 directions: two groups of eight, the second partial.
-        s.directions.count = Some(13);
+        // Two groups of directions, the second partial.
+        s.directions.count = Some(LANES + 5);
         let prepared = prepare(&s).unwrap();
         let a = &prepared.aircraft[0];
         let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
