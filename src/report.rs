@@ -11,7 +11,7 @@ use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{stable_order, Mat, Vector};
 use crate::reach::directions::search_unit_direction;
-use crate::reach::ReachTube;
+use crate::reach::{PositionExternals, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
 
 /// Layout of the flat arrays of an [`AircraftReach`].
@@ -269,7 +269,7 @@ impl AtSample<'_> {
         self.aircraft.model.position_of(&(&self.tube.centers[self.sample] + &self.trim))
     }
 
-    fn position_externals(&self) -> crate::reach::PositionExternals {
+    fn position_externals(&self) -> PositionExternals {
         self.tube.position_externals(self.sample, &self.aircraft.model.position_axes, self.position())
     }
 
@@ -321,7 +321,7 @@ fn closest_approach(
     // Search with the externals alone (cheap on position blocks), then take the best bound,
     // the rigorous per-step one included, along the direction found.
     let (first_externals, second_externals) = (first.position_externals(), second.position_externals());
-    let cheap = |l: &Vector| -second_externals.support(&(-l)) - first_externals.support(l) - separation;
+    let cheap = |l: &Vector| PositionExternals::gap(&first_externals, &second_externals, l) - separation;
     let direction = hill_climb(&start, &cheap);
     let margin = |l: &Vector| -second.outer_support(&(-l)) - first.outer_support(l) - separation;
     let separation_margin = margin(&direction).max(cheap(&direction));

@@ -279,6 +279,23 @@ impl PositionExternals {
         l.dot(&self.centre) + root_of_least(least)
     }
 
+    /// `-rho(-l | second) - rho(l | first)` from the externals: how far apart the two sets are
+    /// along `l` at least (negative where they may overlap). The same value as the two
+    /// [`Self::support`] calls, for one forming of the products of `l` (those of `-l` are the
+    /// same numbers) and no negated copy of `l`: the verifier's searches evaluate this
+    /// thousands of times per certificate.
+    pub fn gap(first: &Self, second: &Self, l: &Vector) -> f64 {
+        if first.packing.n != second.packing.n {
+            return -second.support(&(-l)) - first.support(l);
+        }
+        let (first_least, second_least) =
+            with_products(&first.packing, l.as_slice(), |ll| (first.least_form(ll), second.least_form(ll)));
+        // `(-l) . c == -(l . c)` exactly: negating every product negates their rounded sum.
+        let second_support = -l.dot(&second.centre) + root_of_least(second_least);
+        let first_support = l.dot(&first.centre) + root_of_least(first_least);
+        -second_support - first_support
+    }
+
     /// `min_d l' X_d l` from the products `ll` of `l` (`+inf` for no shape).
     fn least_form(&self, ll: &[f64]) -> f64 {
         if ll.is_empty() {
@@ -629,6 +646,10 @@ mod tests {
                     .fold(f64::INFINITY, f64::min);
                 let got = externals.support(&l);
                 assert!((got - (l.dot(&centre) + least)).abs() < 1e-14, "sample {k}: {got}");
+                // The gap to another tube's externals is the two supports' value, to the bit.
+                let other = tube.position_externals(12 - k, axes, -centre.clone());
+                let gap = PositionExternals::gap(&externals, &other, &l);
+                assert_eq!(gap.to_bits(), (-other.support(&(-&l)) - externals.support(&l)).to_bits());
             }
             // The rigorous bound, as its formula reads, with dense products.
             let p = &tube.propagator;

@@ -310,7 +310,7 @@ fn best_direction(
     guesses: &[Vector],
 ) -> Result<(Vector, f64)> {
     let (first_externals, second_externals) = (first.position_externals(k), second.position_externals(k));
-    let cheap = |l: &Vector| -second_externals.support(&(-l)) - first_externals.support(l) - separation;
+    let cheap = |l: &Vector| PositionExternals::gap(&first_externals, &second_externals, l) - separation;
     let offset = second.position(k) - first.position(k);
     let mut candidates: Vec<Vector> =
         guesses.iter().filter(|g| g.norm() > 0.0).map(|g| g.normalize()).collect();
