@@ -145,7 +145,13 @@ impl SplitMix64 {
     /// Approximately standard normal (Irwin–Hall sum of twelve uniforms): arithmetic only, so
     /// identical on every platform, and isotropic enough to start the repulsion.
     pub fn normal(&mut self) -> f64 {
-        (0..12).map(|_| self.uniform()).sum::<f64>() - 6.0
+        // A plain loop from -0.0, as `Iterator::sum` starts: the package's size-optimised build
+        // called the iterator form's closure per uniform.
+        let mut sum = -0.0;
+        for _ in 0..12 {
+            sum += self.uniform();
+        }
+        sum - 6.0
     }
 }
 

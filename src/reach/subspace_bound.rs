@@ -65,7 +65,13 @@ impl SubspaceBound {
             let per_step = (self.channels * np).max(1);
             let mut sum = 0.0;
             for step in self.parts.chunks_exact(per_step).take(steps) {
-                sum += step.chunks_exact(np.max(1)).map(|w| root(w, products)).sum::<f64>();
+                // A plain loop (from -0.0, as `Iterator::sum` starts): the package's
+                // size-optimised build called the iterator form's closure per part.
+                let mut step_sum = -0.0;
+                for w in step.chunks_exact(np.max(1)) {
+                    step_sum += root(w, products);
+                }
+                sum += step_sum;
             }
             sum + root(&self.initial[steps * np..(steps + 1) * np], products)
         })

@@ -314,13 +314,14 @@ fn least_half_width<'a>(
     l: &[f64],
 ) -> (f64, usize) {
     let (least, d) = with_nonzero_products(packing, l, |products| {
-        shapes.map(|x| sparse_dot(x, products)).enumerate().fold((f64::INFINITY, 0), |best, (d, q)| {
+        let mut best = (f64::INFINITY, 0);
+        for (d, x) in shapes.enumerate() {
+            let q = sparse_dot(x, products);
             if q < best.0 {
-                (q, d)
-            } else {
-                best
+                best = (q, d);
             }
-        })
+        }
+        best
     });
     (root_of_least(least), d)
 }
@@ -405,7 +406,9 @@ impl ReachTube {
         let packing = &self.propagator.kernel.packing;
         let mut out = Vec::with_capacity(self.direction_count * self.sample_count() * self.n);
         for shape in self.external.chunks_exact(packing.len().max(1)) {
-            out.extend(packing.diagonal.iter().map(|&e| shape[e]));
+            for &e in &packing.diagonal {
+                out.push(shape[e]);
+            }
         }
         out
     }
@@ -459,11 +462,22 @@ impl ReachTube {
         let at: Vec<usize> =
             block.entries.iter().map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]]).collect();
         let mut groups = Vec::with_capacity(self.direction_count.div_ceil(LANES) * block.len());
+        // Plain loops: in the package's size-optimised build the iterator form (`array::from_fn`
+        // in `extend`) called a closure per number.
         for first in (0..self.direction_count).step_by(LANES) {
-            // A missing direction repeats the group's first, which leaves the least form as it is.
-            let direction = |t: usize| if first + t < self.direction_count { first + t } else { first };
-            let shapes: [&[f64]; LANES] = std::array::from_fn(|t| self.external_packed(direction(t), k));
-            groups.extend(at.iter().map(|&e| std::array::from_fn(|t| shapes[t][e])));
+            let mut starts = [0; LANES];
+            for (t, start) in starts.iter_mut().enumerate() {
+                // A missing direction repeats the group's first: the least form stays as it is.
+                let d = if first + t < self.direction_count { first + t } else { first };
+                *start = self.shape_range(d, k).start;
+            }
+            for &e in &at {
+                let mut lane = [0.0; LANES];
+                for (v, &start) in lane.iter_mut().zip(&starts) {
+                    *v = self.external[start + e];
+                }
+                groups.push(lane);
+            }
         }
         PositionExternals { packing: block, centre, groups, directions: self.direction_count }
     }

@@ -236,7 +236,13 @@ fn scaled_radii(tube: &ReachTube, scale: &Vector, variances: &[f64]) -> Vec<f64>
     let mut spread = vec![f64::INFINITY; tube.sample_count()];
     for direction in variances.chunks_exact(n * tube.sample_count()) {
         for (least, sample) in spread.iter_mut().zip(direction.chunks_exact(n)) {
-            let value = sample.iter().zip(scale.iter()).map(|(v, s)| v / (s * s)).sum::<f64>().sqrt();
+            // A plain loop from -0.0, as `Iterator::sum` starts (the size-optimised package
+            // called the iterator form's closure per number).
+            let mut sum = -0.0;
+            for (v, s) in sample.iter().zip(scale.iter()) {
+                sum += v / (s * s);
+            }
+            let value = sum.sqrt();
             // `min` keeps `least` where `value` is NaN; so does this.
             if value < *least {
                 *least = value;
