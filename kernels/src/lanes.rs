@@ -20,7 +20,7 @@ use crate::Mat;
 /// Good curves advanced together. Natively sixteen `f64` (four 256-bit registers, two 512-bit):
 /// each lane's sums keep their order, so independent chains come only from more lanes, and the
 /// adds of four registers no longer wait on each other's latency (the quadrotor's tubes took
-/// 1.82-1.87 against 2.07-2.09 ms with eight). In wasm eight (four 128-bit registers): V8 has
+/// 1.82-1.90 against 2.07-2.09 ms with eight). In wasm eight (four 128-bit registers): V8 has
 /// sixteen vector registers, and sixteen lanes were no faster there and 1.1 KB larger gzipped.
 /// The count changes no result: every lane is computed alone.
 #[cfg(not(target_arch = "wasm32"))]
