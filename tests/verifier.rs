@@ -68,3 +68,23 @@ fn far_apart_aircraft_are_certified_and_meeting_ones_are_not() {
     assert!(!near.certified);
     assert!(near.pairs[0].min_margin < 0.0);
 }
+
+#[test]
+fn aircraft_in_different_position_spaces_get_an_error_not_a_certificate() {
+    let mut text: serde_json::Value =
+        serde_json::from_str(include_str!("../scenarios/quadrotor-pair.json")).unwrap();
+    // A planar double integrator beside the two quadrotors (three position axes each).
+    text["aircraft"].as_array_mut().unwrap().push(serde_json::json!({
+        "name": "C",
+        "model": { "kind": "linear", "a": [[0,0,1,0],[0,0,0,1],[0,0,0,0],[0,0,0,0]],
+                   "b": [[0,0],[0,0],[1,0],[0,1]], "positionAxes": [0, 1] },
+        "initialSet": { "center": [5, 5, 0, 0], "shape": { "diagonal": [0.01, 0.01, 0.01, 0.01] } },
+        "controlSet": { "shape": { "diagonal": [0.01, 0.01] } }
+    }));
+    let scenario = reachguard::scenario::parse_scenario(&text.to_string()).unwrap();
+    let prepared = reachguard::scenario::prepare(&scenario).unwrap();
+    let tubes = compute_tubes(&prepared, &prepared.aircraft).unwrap();
+    let e = certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[]).unwrap_err();
+    assert_eq!((e.code, e.path.as_str()), (reachguard::ErrorCode::DimensionMismatch, "aircraft"));
+    assert!(e.message.contains("A and C"), "{}", e.message);
+}

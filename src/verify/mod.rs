@@ -24,7 +24,7 @@ use std::sync::OnceLock;
 use serde::Serialize;
 
 use crate::ellipsoid::{Ellipsoid, Proximity};
-use crate::error::Result;
+use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::{Mat, Vector};
 use crate::reach::directions::search_unit_direction;
 use crate::reach::parallel::{map_on_threads, thread_limit};
@@ -194,6 +194,18 @@ pub fn certify_pair(
     separation: f64,
     hints: &[Hint],
 ) -> Result<PairCertificate> {
+    let axes = [first, second].map(|w| w.aircraft.model.position_axes.len());
+    if axes[0] != axes[1] {
+        // Their sets live in different position spaces: no direction separates them.
+        return Err(Error::new(
+            ErrorCode::DimensionMismatch,
+            format!(
+                "aircraft {} and {} must share a position space to be kept apart, they have {} and {} axes",
+                first.aircraft.name, second.aircraft.name, axes[0], axes[1]
+            ),
+        )
+        .at("aircraft"));
+    }
     certify_pair_on(first, second, separation, hints, thread_limit() > 1)
 }
 
