@@ -14,6 +14,7 @@
 use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
+use crate::reach::lanes::LANES;
 use crate::reach::projection::MAX_OUTLINE_POINTS;
 use crate::reach::{outline_of_shapes, outline_rays, Shape2};
 
@@ -28,33 +29,60 @@ pub struct TubeArrays<'a> {
     pub direction_count: usize,
     /// `[sample][state]`, world coordinates.
     pub centers: &'a [f64],
-    /// `[direction][sample][shape]`, each shape as `packed` says.
+    /// The external shapes, laid out as `layout` says.
     pub external: &'a [f64],
-    /// Same layout.
+    /// The internal shapes, the same layout.
     pub internal: &'a [f64],
-    /// Whether each shape is packed (the lower triangle, column by column, as a
-    /// [`crate::reach::ReachTube`] stores it) rather than a full column-major `n x n` matrix.
-    pub packed: bool,
+    /// How the shapes are stored.
+    pub layout: ShapeLayout,
+}
+
+/// How the shapes of [`TubeArrays`] are stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShapeLayout {
+    /// Full column-major `n x n` matrices, `[direction][sample][n * n]` (a result's arrays,
+    /// [`crate::report::LAYOUT`]).
+    Full,
+    /// A [`crate::reach::ReachTube`]'s storage: packed lower triangles, lane-interleaved in
+    /// batches of [`crate::reach::lanes::LANES`] directions (see there).
+    Lanes,
 }
 
 impl TubeArrays<'_> {
     /// Numbers per shape.
     fn shape_len(&self) -> usize {
         let n = self.state_dim;
-        if self.packed {
-            n * (n + 1) / 2
-        } else {
-            n * n
+        match self.layout {
+            ShapeLayout::Lanes => n * (n + 1) / 2,
+            ShapeLayout::Full => n * n,
+        }
+    }
+
+    /// How many numbers each of `external` and `internal` holds for `samples` samples.
+    fn storage_len(&self, samples: usize) -> usize {
+        let directions = match self.layout {
+            ShapeLayout::Lanes => self.direction_count.div_ceil(LANES) * LANES,
+            ShapeLayout::Full => self.direction_count,
+        };
+        directions * samples * self.shape_len()
+    }
+
+    /// Where number `position` of direction `dir`'s shape at sample `k` is stored.
+    fn index(&self, samples: usize, dir: usize, k: usize, position: usize) -> usize {
+        match self.layout {
+            ShapeLayout::Lanes => {
+                ((dir / LANES * samples + k) * self.shape_len() + position) * LANES + dir % LANES
+            }
+            ShapeLayout::Full => (dir * samples + k) * self.shape_len() + position,
         }
     }
 
     /// Where entry `(i, j)` of a shape stands among its numbers, at `j n + i`.
     fn entry_positions(&self) -> Vec<usize> {
         let n = self.state_dim;
-        if self.packed {
-            crate::reach::lanes::Packing::new(n).full_to_packed
-        } else {
-            (0..n * n).collect()
+        match self.layout {
+            ShapeLayout::Lanes => crate::reach::lanes::Packing::new(n).full_to_packed,
+            ShapeLayout::Full => (0..n * n).collect(),
         }
     }
 }
@@ -68,7 +96,7 @@ impl<'a> From<&'a crate::report::AircraftReach> for TubeArrays<'a> {
             centers: &a.centers,
             external: &a.external,
             internal: &a.internal,
-            packed: false,
+            layout: ShapeLayout::Full,
         }
     }
 }
@@ -121,7 +149,7 @@ pub fn draw_tubes(
             centers: c,
             external: &t.external,
             internal: &t.internal,
-            packed: true,
+            layout: ShapeLayout::Lanes,
         })
         .collect();
     // The engine's shapes are finite (`compute_tube` refuses a tube that is not), so only the
@@ -185,15 +213,12 @@ fn sample_count(t: &TubeArrays<'_>, check: ShapeCheck) -> Result<usize> {
         );
     }
     let samples = t.centers.len() / n;
-    let per_shape = t.shape_len();
+    let expected = t.storage_len(samples);
     for (name, values) in [("external", t.external), ("internal", t.internal)] {
-        if values.len() != t.direction_count * samples * per_shape || t.direction_count == 0 {
+        if values.len() != expected || t.direction_count == 0 {
             return Err(Error::new(
                 ErrorCode::DimensionMismatch,
-                format!(
-                    "{name} must hold directionCount * samples * n^2 = {} numbers",
-                    t.direction_count * samples * per_shape
-                ),
+                format!("{name} must hold directionCount * samples * n^2 = {expected} numbers"),
             )
             .at(name));
         }
@@ -239,12 +264,11 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
         let projected_centre: Vec<f64> = options.axes.iter().map(|&a| centre[a]).collect();
         // Projecting on coordinate axes keeps the centre's and the shape's entries on them.
         let project = |values: &[f64], dir: usize| -> SmallShape {
-            let offset = (dir * samples + k) * t.shape_len();
             let axes = &options.axes;
             let mut shape = [0.0; 9];
             for c in 0..d {
                 for r in 0..d {
-                    shape[c * d + r] = values[offset + positions[axes[c] * n + axes[r]]];
+                    shape[c * d + r] = values[t.index(samples, dir, k, positions[axes[c] * n + axes[r]])];
                 }
             }
             shape

@@ -11,6 +11,7 @@ use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{stable_order, Mat, Vector};
 use crate::reach::directions::search_unit_direction;
+use crate::reach::tube::ShapeKind;
 use crate::reach::{PositionExternals, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
 
@@ -189,24 +190,9 @@ pub fn world_centers(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> V
 pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
     AircraftReach {
         good_curves: tube.good_curves.clone(),
-        external: unpack_all(&tube.external, &tube.propagator.kernel.packing),
-        internal: unpack_all(&tube.internal, &tube.propagator.kernel.packing),
+        external: tube.full_shapes(ShapeKind::External),
+        internal: tube.full_shapes(ShapeKind::Internal),
         ..aircraft_summary(a, tube, times)
-    }
-}
-
-/// Packed shapes one after the other, unpacked to full column-major matrices.
-fn unpack_all(packed: &[f64], packing: &crate::reach::lanes::Packing) -> Vec<f64> {
-    let mut out = Vec::with_capacity(packed.len() / packing.len().max(1) * packing.n * packing.n);
-    unpack_shapes(packed, packing, &mut out);
-    out
-}
-
-/// Appends the packed shapes in `packed`, one after the other, to `out` as full column-major
-/// matrices (the shapes of [`LAYOUT`]).
-pub fn unpack_shapes(packed: &[f64], packing: &crate::reach::lanes::Packing, out: &mut Vec<f64>) {
-    for shape in packed.chunks_exact(packing.len()) {
-        out.extend(packing.full_to_packed.iter().map(|&p| shape[p]));
     }
 }
 

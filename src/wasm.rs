@@ -10,11 +10,11 @@ use serde::Serialize;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen::JsCast;
 
-use crate::drawing::{draw, draw_tubes, AircraftDrawing, DrawingOptions, TubeArrays};
+use crate::drawing::{draw, draw_tubes, AircraftDrawing, DrawingOptions, ShapeLayout, TubeArrays};
 use crate::error::{Error, ErrorCode};
-use crate::reach::lanes::Packing;
+use crate::reach::tube::ShapeKind;
 use crate::reach::ReachTube;
-use crate::report::{aircraft_summary, report_of, unpack_shapes, AircraftReach};
+use crate::report::{aircraft_summary, report_of, AircraftReach};
 use crate::scenario::{parse_json, parse_scenario, prepare, PreparedAircraft, PreparedScenario, Scenario};
 use crate::solve::{
     certify, compute_outer_tubes, compute_tubes, solve_with as solve_core, Certificate, InitialTubes,
@@ -113,38 +113,37 @@ fn tubes_to_js(mut aircraft: Vec<AircraftReach>, tubes: Option<&[ReachTube]>) ->
     for (i, centers) in centers.iter().enumerate() {
         let target = list.get(i as u32);
         let tube = tubes.and_then(|t| t.get(i));
-        let packing = tube.map(|t| &t.propagator.kernel.packing);
         let good_curves = tube.map_or(&[][..], |t| t.good_curves.as_slice());
-        let unpacked = |shapes: Option<&[f64]>| match (shapes, packing) {
-            (Some(shapes), Some(packing)) => unpacked_to_js(shapes, packing),
-            _ => Float64Array::new_with_length(0),
+        let unpacked = |kind| match tube {
+            Some(tube) => unpacked_to_js(tube, kind),
+            None => Float64Array::new_with_length(0),
         };
         set(&target, "centers", &Float64Array::from(centers.as_slice()).into())?;
         set(&target, "goodCurves", &Float64Array::from(good_curves).into())?;
-        set(&target, "external", &unpacked(tube.map(|t| t.external.as_slice())).into())?;
-        set(&target, "internal", &unpacked(tube.map(|t| t.internal.as_slice())).into())?;
+        set(&target, "external", &unpacked(ShapeKind::External).into())?;
+        set(&target, "internal", &unpacked(ShapeKind::Internal).into())?;
     }
     Ok(js)
 }
 
-/// Numbers unpacked per copy into JS in [`unpacked_to_js`]: large enough that the copies' cost
-/// is the bytes, small enough to stay in cache (256 KiB).
+/// Numbers unpacked per round of copies into JS in [`unpacked_to_js`] (a batch's runs): large
+/// enough that the copies' cost is the bytes, small enough to stay in cache (256 KiB).
 const UNPACK_CHUNK: usize = 32_768;
 
-/// Packed shapes (a tube's storage) as one `Float64Array` of full matrices, unpacked a chunk at
-/// a time into a small buffer and copied from there: no second full-size array in wasm memory.
-fn unpacked_to_js(packed: &[f64], packing: &Packing) -> Float64Array {
-    let (np, nn) = (packing.len(), packing.n * packing.n);
-    let count = packed.len().checked_div(np).unwrap_or(0);
-    let out = Float64Array::new_with_length((count * nn) as u32);
-    let shapes_per_chunk = (UNPACK_CHUNK / nn.max(1)).max(1);
-    let mut buffer = Vec::with_capacity(shapes_per_chunk * nn);
-    for (c, shapes) in packed.chunks(shapes_per_chunk * np.max(1)).enumerate() {
-        buffer.clear();
-        unpack_shapes(shapes, packing, &mut buffer);
-        let at = (c * shapes_per_chunk * nn) as u32;
-        out.subarray(at, at + buffer.len() as u32).copy_from(&buffer);
+/// A tube's shapes of `kind` as one `Float64Array` of full matrices (`[direction][sample]`),
+/// unpacked a run at a time into a small buffer and copied from there
+/// ([`ReachTube::for_each_unpacked_run`]): no second full-size array in wasm memory.
+fn unpacked_to_js(tube: &ReachTube, kind: ShapeKind) -> Float64Array {
+    if kind == ShapeKind::Internal && tube.internal.is_empty() {
+        return Float64Array::new_with_length(0);
     }
+    let (nn, samples) = (tube.n * tube.n, tube.sample_count());
+    let out = Float64Array::new_with_length((tube.direction_count * samples * nn) as u32);
+    let run = UNPACK_CHUNK / (crate::reach::lanes::LANES * nn).max(1);
+    tube.for_each_unpacked_run(kind, run, &mut |d, k0, values| {
+        let at = ((d * samples + k0) * nn) as u32;
+        out.subarray(at, at + values.len() as u32).copy_from(values);
+    });
     out
 }
 
@@ -471,7 +470,7 @@ fn project_js(tubes: JsValue, options: JsValue) -> Result<JsValue, Error> {
             centers: &t.arrays[0],
             external: &t.arrays[1],
             internal: &t.arrays[2],
-            packed: false,
+            layout: ShapeLayout::Full,
         })
         .collect();
     let axes = options.axes.resolve(None)?;

@@ -414,10 +414,15 @@ pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
 /// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
 /// in reachguard's `ReachTube` (`internal` empty for an outer-only tube). Only the pattern's
 /// entries of the external shapes are written: the others must already be zero.
+///
+/// The shapes are lane-interleaved, `[sample][packed entry][lane]` with all [`LANES`] lanes
+/// (those past `count` hold the batch's last direction again, as the recursion runs them): each
+/// sample is one contiguous block of the lane registers, so storing it is a run of whole-lane
+/// copies rather than a transposition into `count` separate shapes.
 pub struct BatchOutput<'a> {
     /// The batch's directions' good curves, `[direction][sample][n]`.
     pub good_curves: &'a mut [f64],
-    /// Their external shapes, `[direction][sample][np]` packed.
+    /// Their external shapes, `[sample][np][LANES]` packed.
     pub external: &'a mut [f64],
     /// Their internal shapes, the same (empty for an outer-only tube).
     pub internal: &'a mut [f64],
@@ -430,7 +435,7 @@ pub struct BatchOutput<'a> {
 }
 
 impl BatchOutput<'_> {
-    /// Stores sample `k` of every real lane (`M M'` computed here: only samples need it).
+    /// Stores sample `k` of every lane (`M M'` computed here: only samples need it).
     #[cfg_attr(target_arch = "wasm32", inline(never))]
     #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
     fn store(&mut self, b: &mut Batch, p: &StepMatrices, k: usize, with_internal: bool) {
@@ -447,25 +452,16 @@ impl BatchOutput<'_> {
                 *o = l[t];
             }
         }
-        let np = p.packing.len();
-        for t in 0..self.count {
-            let shape = &mut self.external[at(t) * np..(at(t) + 1) * np];
-            for (&e, v) in p.pattern.packed.iter().zip(&b.x) {
-                shape[e] = v[t];
-            }
+        let block = p.packing.len() * LANES;
+        let external = &mut self.external[k * block..(k + 1) * block];
+        for (&e, v) in p.pattern.packed.iter().zip(&b.x) {
+            external[e * LANES..(e + 1) * LANES].copy_from_slice(v);
         }
         if with_internal {
-            store_lanes(self.internal, np, |t| at(t) * np, self.count, &b.gram);
-        }
-    }
-}
-
-/// Copies lane `t < count` of the packed lane matrix `x` to `storage[start(t)..][..np]`.
-#[inline(always)]
-fn store_lanes(storage: &mut [f64], np: usize, start: impl Fn(usize) -> usize, count: usize, x: &[Lane]) {
-    for t in 0..count {
-        for (o, v) in storage[start(t)..start(t) + np].iter_mut().zip(x) {
-            *o = v[t];
+            let internal = &mut self.internal[k * block..(k + 1) * block];
+            for (o, v) in internal.chunks_exact_mut(LANES).zip(&b.gram) {
+                o.copy_from_slice(v);
+            }
         }
     }
 }

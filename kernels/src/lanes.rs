@@ -320,6 +320,20 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
     acc
 }
 
+/// `sum_e x_e p_e` over the non-zero products `(e, p)` ([`Packing::nonzero_products_into`])
+/// for every lane of a lane-interleaved block of packed shapes (`block[e * LANES + t]`): each
+/// lane's sum in the products' order from -0.0, the bits of a [`sparse_dot`] of that lane's
+/// shape, [`LANES`] shapes per multiply-add.
+pub fn block_sparse_forms(block: &[f64], products: &[(usize, f64)]) -> Lane {
+    let mut forms = [-0.0; LANES];
+    for &(e, p) in products {
+        for (form, x) in forms.iter_mut().zip(&block[e * LANES..(e + 1) * LANES]) {
+            *form += x * p;
+        }
+    }
+    forms
+}
+
 /// `min` over groups and lanes of `sum_e x_e ll_e`, for shapes stored [`LANES`] to a group,
 /// entry-major (`groups[g * ll.len() + e][t]`): the least quadratic form of
 /// many shapes along one direction, [`LANES`] shapes per multiply-add. Each shape's sum keeps its

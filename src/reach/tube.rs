@@ -10,8 +10,7 @@
 use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, Start, Steps};
 
 use super::lanes::{
-    least_lane_form, packed_quad_form, sparse_dot, unpack, with_nonzero_products, with_products, Packing,
-    LANES,
+    block_sparse_forms, least_lane_form, unpack, with_nonzero_products, with_products, Packing, LANES,
 };
 use super::parallel::{map_on_threads, thread_limit};
 use super::{Propagator, ReachProblem, TimeGrid};
@@ -21,10 +20,17 @@ use crate::linalg::{check_finite, Mat, Vector};
 
 /// A computed tube in the problem's (deviation) coordinates.
 ///
-/// Bulk storage is flat: the shape for direction `d` at sample `k` is packed (its lower
-/// triangle, column by column, `np = n (n + 1) / 2` numbers; see [`super::lanes::Packing`]) at
-/// `[(d * (samples + 1) + k) * np ..][.. np]`; good-curve directions the same with `n`. Reports
-/// unpack it to full matrices ([`crate::report::LAYOUT`]).
+/// Bulk storage is flat. Each shape is packed (its lower triangle, column by column,
+/// `np = n (n + 1) / 2` numbers; see [`super::lanes::Packing`]), and the shapes are
+/// lane-interleaved as the tube kernels compute them: directions go in batches of [`LANES`],
+/// and the entry `e` of direction `d`'s shape at sample `k` is at
+/// `((d / LANES * (samples + 1) + k) * np + e) * LANES + d % LANES` (see [`shape_lanes`]). A
+/// sample's shapes are then a few contiguous blocks, which is how the verifier reads them. The
+/// last batch is whole: its lanes past the last direction repeat that direction. Good-curve
+/// directions are `[direction][sample][n]`. Reports unpack the shapes to full matrices per
+/// direction ([`crate::report::LAYOUT`]).
+///
+/// [`shape_lanes`]: ReachTube::shape_lanes
 #[derive(Debug, Clone)]
 pub struct ReachTube {
     /// The time grid.
@@ -37,9 +43,9 @@ pub struct ReachTube {
     pub centers: Vec<Vector>,
     /// Good-curve directions (unit), `[direction][sample][n]`.
     pub good_curves: Vec<f64>,
-    /// External shapes, `[direction][sample][np]` packed.
+    /// External shapes, `[batch][sample][np][LANES]` packed (see above).
     pub external: Vec<f64>,
-    /// Internal shapes, same layout; empty for a tube from [`compute_outer_tube`].
+    /// Internal shapes, the same layout; empty for a tube from [`compute_outer_tube`].
     pub internal: Vec<f64>,
     /// The step matrices the tube was computed with (for support bounds).
     pub propagator: Propagator,
@@ -98,14 +104,20 @@ struct Storage {
 
 impl Storage {
     fn reserve(&(problem, directions): &TubeJob<'_>, grid: &TimeGrid, with_internal: bool) -> Self {
-        let (n, per_direction) = (problem.state_dim(), directions.len() * (grid.samples + 1));
-        let np = n * (n + 1) / 2;
+        let (n, samples) = (problem.state_dim(), grid.samples + 1);
+        let shapes = shape_storage_len(n, directions.len(), samples);
         Storage {
-            good_curves: Vec::with_capacity(per_direction * n),
-            external: Vec::with_capacity(per_direction * np),
-            internal: Vec::with_capacity(if with_internal { per_direction * np } else { 0 }),
+            good_curves: Vec::with_capacity(directions.len() * samples * n),
+            external: Vec::with_capacity(shapes),
+            internal: Vec::with_capacity(if with_internal { shapes } else { 0 }),
         }
     }
+}
+
+/// Numbers in the lane-interleaved storage of `directions` shapes at each of `samples` samples
+/// (whole batches of [`LANES`]).
+fn shape_storage_len(n: usize, directions: usize, samples: usize) -> usize {
+    directions.div_ceil(LANES) * LANES * samples * n * (n + 1) / 2
 }
 
 fn compute_tube_parts(
@@ -124,16 +136,15 @@ fn compute_tube_parts(
         .collect::<Result<_>>()?;
     let propagator = Propagator::new(problem, grid.step())?;
     let samples = grid.samples + 1;
-    let np = n * (n + 1) / 2;
-    let shapes = if with_internal { initial.len() * samples * np } else { 0 };
+    let shapes = shape_storage_len(n, initial.len(), samples);
     let mut tube = ReachTube {
         grid: *grid,
         n,
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
         good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
-        external: zeroed(storage.external, initial.len() * samples * np),
-        internal: zeroed(storage.internal, shapes),
+        external: zeroed(storage.external, shapes),
+        internal: zeroed(storage.internal, if with_internal { shapes } else { 0 }),
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
@@ -266,7 +277,8 @@ fn worker_threads(batches: usize, work: usize) -> usize {
 pub struct PositionExternals {
     packing: Packing,
     centre: Vector,
-    /// `[group][packed entry][lane]`; a last, partial group repeats its first direction.
+    /// `[group][packed entry][lane]`; a last, partial group repeats its last direction (as the
+    /// storage's padding lanes do).
     groups: Vec<[f64; LANES]>,
     /// Number of directions (the groups alone do not say it when the blocks are `0 x 0`).
     directions: usize,
@@ -306,26 +318,6 @@ impl PositionExternals {
     }
 }
 
-/// `min_d sqrt(l' X_d l)` over packed shapes, and the index `d` attaining it (`+inf` and 0 for
-/// none).
-fn least_half_width<'a>(
-    shapes: impl Iterator<Item = &'a [f64]>,
-    packing: &Packing,
-    l: &[f64],
-) -> (f64, usize) {
-    let (least, d) = with_nonzero_products(packing, l, |products| {
-        let mut best = (f64::INFINITY, 0);
-        for (d, x) in shapes.enumerate() {
-            let q = sparse_dot(x, products);
-            if q < best.0 {
-                best = (q, d);
-            }
-        }
-        best
-    });
-    (root_of_least(least), d)
-}
-
 /// The least half-width from the least quadratic form (`+inf` for no shape): sqrt is
 /// increasing, so the least square root is the root of the least form.
 fn root_of_least(least: f64) -> f64 {
@@ -334,6 +326,19 @@ fn root_of_least(least: f64) -> f64 {
     } else {
         least.max(0.0).sqrt()
     }
+}
+
+/// Samples per run of [`ReachTube::full_shapes`]: the runs of a batch's lanes, `LANES * 16`
+/// shapes, stay in cache.
+const FULL_SHAPES_RUN: usize = 16;
+
+/// Which of a tube's two kinds of shapes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShapeKind {
+    /// The external (outer) ellipsoids.
+    External,
+    /// The internal (inner) ellipsoids.
+    Internal,
 }
 
 /// Accessors take a direction index `d < direction_count`, a sample index
@@ -345,69 +350,184 @@ impl ReachTube {
         self.grid.samples + 1
     }
 
-    fn shape_range(&self, d: usize, k: usize) -> std::ops::Range<usize> {
-        let np = self.propagator.kernel.packing.len();
-        let o = (d * self.sample_count() + k) * np;
-        o..o + np
+    /// Where direction `d`'s shape at sample `k` is stored: the start of its lane block
+    /// (`np * LANES` numbers, entry-major) and its lane; entry `e` is at
+    /// `start + e * LANES + lane`.
+    pub fn shape_lanes(&self, d: usize, k: usize) -> (usize, usize) {
+        let block = self.propagator.kernel.packing.len() * LANES;
+        ((d / LANES * self.sample_count() + k) * block, d % LANES)
     }
 
-    /// The external shape for direction `d` at sample `k`, packed (no copy).
-    pub fn external_packed(&self, d: usize, k: usize) -> &[f64] {
-        &self.external[self.shape_range(d, k)]
+    fn storage(&self, kind: ShapeKind) -> &[f64] {
+        match kind {
+            ShapeKind::External => &self.external,
+            ShapeKind::Internal => &self.internal,
+        }
     }
 
-    /// The internal shape for direction `d` at sample `k`, packed (no copy).
-    pub fn internal_packed(&self, d: usize, k: usize) -> &[f64] {
-        &self.internal[self.shape_range(d, k)]
+    /// The lane blocks of sample `k`, one per batch of [`LANES`] directions, in order.
+    fn sample_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = &[f64]> + '_ {
+        let block = self.propagator.kernel.packing.len() * LANES;
+        let storage = self.storage(kind);
+        (0..self.direction_count.div_ceil(LANES)).map(move |b| {
+            let start = (b * self.sample_count() + k) * block;
+            &storage[start..start + block]
+        })
+    }
+
+    /// The packed shape of direction `d` at sample `k` (a copy: the storage interleaves lanes).
+    pub fn packed_shape(&self, kind: ShapeKind, d: usize, k: usize) -> Vec<f64> {
+        let (start, lane) = self.shape_lanes(d, k);
+        let storage = self.storage(kind);
+        (0..self.propagator.kernel.packing.len()).map(|e| storage[start + e * LANES + lane]).collect()
+    }
+
+    /// The shapes of `kind` as full column-major `n x n` matrices (the layout of
+    /// [`crate::report::LAYOUT`]), handed to `f(d, k0, run)` in runs: `run` holds direction `d`'s
+    /// shapes at samples `k0, k0 + 1, ..`, at most `max_samples` of them. A batch's lane blocks
+    /// are read once per sample, each lane's run written from there (reading one direction's
+    /// shapes across the samples would fetch every block once per lane).
+    pub fn for_each_unpacked_run(
+        &self,
+        kind: ShapeKind,
+        max_samples: usize,
+        f: &mut dyn FnMut(usize, usize, &[f64]),
+    ) {
+        let storage = self.storage(kind);
+        if storage.is_empty() {
+            return;
+        }
+        let (nn, samples, max_samples) = (self.n * self.n, self.sample_count(), max_samples.max(1));
+        let block = self.propagator.kernel.packing.len() * LANES;
+        let positions = &self.propagator.kernel.packing.full_to_packed;
+        let mut runs = vec![0.0; LANES * max_samples * nn];
+        for b in 0..self.direction_count.div_ceil(LANES) {
+            let lanes = (self.direction_count - b * LANES).min(LANES);
+            for k0 in (0..samples).step_by(max_samples) {
+                let count = (samples - k0).min(max_samples);
+                for (j, k) in (k0..k0 + count).enumerate() {
+                    let values = &storage[(b * samples + k) * block..][..block];
+                    for t in 0..lanes {
+                        let shape = &mut runs[(t * max_samples + j) * nn..][..nn];
+                        for (o, &e) in shape.iter_mut().zip(positions) {
+                            *o = values[e * LANES + t];
+                        }
+                    }
+                }
+                for t in 0..lanes {
+                    f(b * LANES + t, k0, &runs[t * max_samples * nn..][..count * nn]);
+                }
+            }
+        }
+    }
+
+    /// Every shape of `kind` as full column-major matrices, `[direction][sample][n * n]`
+    /// (empty for the internal shapes of an outer-only tube).
+    pub fn full_shapes(&self, kind: ShapeKind) -> Vec<f64> {
+        if self.storage(kind).is_empty() {
+            return Vec::new();
+        }
+        let (nn, samples) = (self.n * self.n, self.sample_count());
+        let mut out = vec![0.0; self.direction_count * samples * nn];
+        self.for_each_unpacked_run(kind, FULL_SHAPES_RUN, &mut |d, k0, run| {
+            out[(d * samples + k0) * nn..][..run.len()].copy_from_slice(run);
+        });
+        out
+    }
+
+    /// The external shape for direction `d` at sample `k`, packed (a copy).
+    pub fn external_packed(&self, d: usize, k: usize) -> Vec<f64> {
+        self.packed_shape(ShapeKind::External, d, k)
+    }
+
+    /// The internal shape for direction `d` at sample `k`, packed (a copy).
+    pub fn internal_packed(&self, d: usize, k: usize) -> Vec<f64> {
+        self.packed_shape(ShapeKind::Internal, d, k)
     }
 
     /// The external shape for direction `d` at sample `k`, unpacked.
     pub fn external_shape(&self, d: usize, k: usize) -> Mat {
-        unpack(self.external_packed(d, k), &self.propagator.kernel.packing)
+        unpack(&self.external_packed(d, k), &self.propagator.kernel.packing)
     }
 
     /// The internal shape for direction `d` at sample `k`, unpacked.
     pub fn internal_shape(&self, d: usize, k: usize) -> Mat {
-        unpack(self.internal_packed(d, k), &self.propagator.kernel.packing)
+        unpack(&self.internal_packed(d, k), &self.propagator.kernel.packing)
+    }
+
+    /// `l' X l` for the shape of direction `d` at sample `k` (no copy; the bits of
+    /// [`super::lanes::packed_quad_form`] on the packed shape).
+    fn quad_form(&self, kind: ShapeKind, d: usize, k: usize, l: &Vector) -> f64 {
+        let (start, lane) = self.shape_lanes(d, k);
+        let storage = self.storage(kind);
+        with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
+            products.iter().map(|&(e, p)| storage[start + e * LANES + lane] * p).sum()
+        })
     }
 
     /// `sqrt(l' X l)` for the external shape of direction `d` at sample `k` (no copy).
     pub fn external_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        packed_quad_form(self.external_packed(d, k), &self.propagator.kernel.packing, l.as_slice())
-            .max(0.0)
-            .sqrt()
+        self.quad_form(ShapeKind::External, d, k, l).max(0.0).sqrt()
+    }
+
+    /// The quadratic forms `l' X_d l` of every direction `d` at sample `k`, in order, `LANES`
+    /// shapes at a time (the products of `l` formed once).
+    fn quad_forms(&self, kind: ShapeKind, k: usize, l: &Vector) -> Vec<f64> {
+        with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
+            let mut forms = Vec::with_capacity(self.direction_count.div_ceil(LANES) * LANES);
+            for block in self.sample_blocks(kind, k) {
+                forms.extend_from_slice(&block_sparse_forms(block, products));
+            }
+            forms.truncate(self.direction_count);
+            forms
+        })
     }
 
     /// [`Self::external_half_width`] of every direction `d` at sample `k`, in order (the products
     /// of `l` formed once).
     pub fn external_half_widths(&self, k: usize, l: &Vector) -> Vec<f64> {
-        with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
-            (0..self.direction_count)
-                .map(|d| sparse_dot(self.external_packed(d, k), products).max(0.0).sqrt())
-                .collect()
-        })
+        let mut widths = self.quad_forms(ShapeKind::External, k, l);
+        for w in &mut widths {
+            *w = w.max(0.0).sqrt();
+        }
+        widths
     }
 
     /// `sqrt(l' X l)` for the internal shape of direction `d` at sample `k` (no copy).
     pub fn internal_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        packed_quad_form(self.internal_packed(d, k), &self.propagator.kernel.packing, l.as_slice())
-            .max(0.0)
-            .sqrt()
+        self.quad_form(ShapeKind::Internal, d, k, l).max(0.0).sqrt()
+    }
+
+    /// [`Self::internal_half_width`] of every direction `d` at sample `k`, in order.
+    pub fn internal_half_widths(&self, k: usize, l: &Vector) -> Vec<f64> {
+        let mut widths = self.quad_forms(ShapeKind::Internal, k, l);
+        for w in &mut widths {
+            *w = w.max(0.0).sqrt();
+        }
+        widths
     }
 
     /// Entry `(i, i)` of the external shape of direction `d` at sample `k`.
     pub fn external_variance(&self, d: usize, k: usize, i: usize) -> f64 {
-        self.external_packed(d, k)[self.propagator.kernel.packing.diagonal[i]]
+        let (start, lane) = self.shape_lanes(d, k);
+        self.external[start + self.propagator.kernel.packing.diagonal[i] * LANES + lane]
     }
 
     /// Every external shape's diagonal, `[direction][sample][i]`: [`Self::external_variance`]
     /// for all `(d, k, i)`, read in storage order.
     pub fn external_diagonals(&self) -> Vec<f64> {
-        let packing = &self.propagator.kernel.packing;
-        let mut out = Vec::with_capacity(self.direction_count * self.sample_count() * self.n);
-        for shape in self.external.chunks_exact(packing.len().max(1)) {
-            for &e in &packing.diagonal {
-                out.push(shape[e]);
+        let (n, samples) = (self.n, self.sample_count());
+        let diagonal = &self.propagator.kernel.packing.diagonal;
+        let mut out = vec![0.0; self.direction_count * samples * n];
+        for k in 0..samples {
+            for (b, block) in self.sample_blocks(ShapeKind::External, k).enumerate() {
+                let lanes = (self.direction_count - b * LANES).min(LANES);
+                for (i, &e) in diagonal.iter().enumerate() {
+                    let values = &block[e * LANES..e * LANES + lanes];
+                    for (t, &v) in values.iter().enumerate() {
+                        out[((b * LANES + t) * samples + k) * n + i] = v;
+                    }
+                }
             }
         }
         out
@@ -441,11 +561,23 @@ impl ReachTube {
         self.least_external_support(l, k).0
     }
 
-    /// [`ReachTube::external_support`] and the direction index of the external attaining it.
+    /// [`ReachTube::external_support`] and the direction index of the external attaining it
+    /// (the first of equals).
     pub fn least_external_support(&self, l: &Vector, k: usize) -> (f64, usize) {
-        let shapes = (0..self.direction_count).map(|d| self.external_packed(d, k));
-        let (external, d) = least_half_width(shapes, &self.propagator.kernel.packing, l.as_slice());
-        (l.dot(&self.centers[k]) + external, d)
+        let (least, d) = with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
+            let mut best = (f64::INFINITY, 0);
+            for (b, block) in self.sample_blocks(ShapeKind::External, k).enumerate() {
+                let forms = block_sparse_forms(block, products);
+                let lanes = (self.direction_count - b * LANES).min(LANES);
+                for (t, &q) in forms[..lanes].iter().enumerate() {
+                    if q < best.0 {
+                        best = (q, b * LANES + t);
+                    }
+                }
+            }
+            best
+        });
+        (l.dot(&self.centers[k]) + root_of_least(least), d)
     }
 
     /// Upper bound on `rho(l | R(t_k))` from the outer tube: the least of the external supports
@@ -457,37 +589,30 @@ impl ReachTube {
     /// The external shapes at sample `k` restricted to the coordinates `axes`, with `centre` (the
     /// world centre on those axes), for cheap supports along directions in that subspace.
     pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
-        let block = Packing::new(axes.len());
+        let block_packing = Packing::new(axes.len());
         let packing = &self.propagator.kernel.packing;
-        let at: Vec<usize> =
-            block.entries.iter().map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]]).collect();
-        let mut groups = Vec::with_capacity(self.direction_count.div_ceil(LANES) * block.len());
-        // Plain loops: in the package's size-optimised build the iterator form (`array::from_fn`
-        // in `extend`) called a closure per number.
-        for first in (0..self.direction_count).step_by(LANES) {
-            let mut starts = [0; LANES];
-            for (t, start) in starts.iter_mut().enumerate() {
-                // A missing direction repeats the group's first: the least form stays as it is.
-                let d = if first + t < self.direction_count { first + t } else { first };
-                *start = self.shape_range(d, k).start;
-            }
+        let at: Vec<usize> = block_packing
+            .entries
+            .iter()
+            .map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]])
+            .collect();
+        let mut groups = Vec::with_capacity(self.direction_count.div_ceil(LANES) * block_packing.len());
+        // A group is a batch's lanes as stored: a last, partial batch's extra lanes repeat its last
+        // direction, which leaves the least form as it is.
+        for block in self.sample_blocks(ShapeKind::External, k) {
             for &e in &at {
                 let mut lane = [0.0; LANES];
-                for (v, &start) in lane.iter_mut().zip(&starts) {
-                    *v = self.external[start + e];
-                }
+                lane.copy_from_slice(&block[e * LANES..(e + 1) * LANES]);
                 groups.push(lane);
             }
         }
-        PositionExternals { packing: block, centre, groups, directions: self.direction_count }
+        PositionExternals { packing: block_packing, centre, groups, directions: self.direction_count }
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.
     pub fn inner_support(&self, l: &Vector, k: usize) -> f64 {
         let centre = l.dot(&self.centers[k]);
-        let internal =
-            (0..self.direction_count).map(|d| self.internal_half_width(d, k, l)).fold(0.0, f64::max);
-        centre + internal
+        centre + self.internal_half_widths(k, l).into_iter().fold(0.0, f64::max)
     }
 }
 
@@ -495,6 +620,7 @@ impl ReachTube {
 mod tests {
     use super::*;
     use crate::scenario::{parse_scenario, prepare};
+    use reachguard_kernels::lanes::packed_quad_form;
 
     #[test]
     fn outer_only_tubes_have_the_same_externals_and_no_internals() {
@@ -634,6 +760,72 @@ mod tests {
                 (tube.internal_half_width(d, k, &l) - crate::linalg::sqrt_quad_form(&m, &l)).abs() < 1e-12
             );
             assert_eq!(tube.external_variance(d, k, 4), x[(4, 4)]);
+        }
+    }
+
+    #[test]
+    fn the_lane_blocks_give_the_per_shape_values_bit_for_bit() {
+        let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        s.samples = 12;
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[0];
+        // 30 directions: the last batch is partial with 8 lanes and with 16.
+        assert_ne!(a.directions.len() % LANES, 0);
+        let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+        let (n, samples, count) = (tube.n, tube.sample_count(), tube.direction_count);
+        let packing = &tube.propagator.kernel.packing;
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for kind in [ShapeKind::External, ShapeKind::Internal] {
+            let mut expected = Vec::new();
+            for d in 0..count {
+                for k in 0..samples {
+                    let packed = tube.packed_shape(kind, d, k);
+                    expected.extend(packing.full_to_packed.iter().map(|&e| packed[e]));
+                }
+            }
+            assert_eq!(bits(&tube.full_shapes(kind)), bits(&expected));
+            // Runs of any length give the same numbers in the same places.
+            let mut runs = vec![f64::NAN; expected.len()];
+            tube.for_each_unpacked_run(kind, 5, &mut |d, k0, run| {
+                runs[(d * samples + k0) * n * n..][..run.len()].copy_from_slice(run);
+            });
+            assert_eq!(bits(&runs), bits(&expected));
+        }
+        // The padding lanes of the last batch repeat its last direction.
+        let (start, lane) = tube.shape_lanes(count - 1, 4);
+        for t in lane + 1..LANES {
+            for e in 0..packing.len() {
+                assert_eq!(tube.external[start + e * LANES + t], tube.external[start + e * LANES + lane]);
+            }
+        }
+        let diagonals = tube.external_diagonals();
+        for k in [0, 5, samples - 1] {
+            let l =
+                Vector::from_fn(n, |i, _| if i % 3 == 0 { 0.0 } else { (i as f64 * 0.9 + k as f64).cos() });
+            let forms: Vec<f64> = (0..count)
+                .map(|d| packed_quad_form(&tube.external_packed(d, k), packing, l.as_slice()).max(0.0).sqrt())
+                .collect();
+            assert_eq!(bits(&tube.external_half_widths(k, &l)), bits(&forms));
+            let (least, at) =
+                forms
+                    .iter()
+                    .enumerate()
+                    .fold((f64::INFINITY, 0), |b, (d, &w)| if w < b.0 { (w, d) } else { b });
+            let (support, d) = tube.least_external_support(&l, k);
+            assert_eq!((support.to_bits(), d), ((l.dot(&tube.centers[k]) + least).to_bits(), at));
+            let inner: Vec<f64> = (0..count)
+                .map(|d| packed_quad_form(&tube.internal_packed(d, k), packing, l.as_slice()).max(0.0).sqrt())
+                .collect();
+            assert_eq!(bits(&tube.internal_half_widths(k, &l)), bits(&inner));
+            for d in [0, count / 2, count - 1] {
+                for i in 0..n {
+                    assert_eq!(diagonals[(d * samples + k) * n + i], tube.external_variance(d, k, i));
+                    assert_eq!(
+                        tube.external_variance(d, k, i),
+                        tube.external_packed(d, k)[packing.diagonal[i]]
+                    );
+                }
+            }
         }
     }
 
