@@ -320,6 +320,41 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
     acc
 }
 
+/// The lanes of entry `e` of a lane-interleaved block (`block[e * LANES + t]`), each clamped to
+/// `max(0, x)` (NaN to 0).
+fn clamped_diagonal(block: &[f64], e: usize) -> Lane {
+    let mut out = ZERO;
+    for (o, &x) in out.iter_mut().zip(&block[e * LANES..(e + 1) * LANES]) {
+        *o = if x > 0.0 { x } else { 0.0 };
+    }
+    out
+}
+
+/// `least[i] = min(least[i], max(0, X_ii))` over the first `lanes` shapes of a lane-interleaved
+/// block, for the packed indices `diagonal` of the diagonal entries.
+pub fn least_clamped_diagonal(block: &[f64], diagonal: &[usize], lanes: usize, least: &mut [f64]) {
+    for (v, &e) in least.iter_mut().zip(diagonal) {
+        for &x in &clamped_diagonal(block, e)[..lanes] {
+            if x < *v {
+                *v = x;
+            }
+        }
+    }
+}
+
+/// `sum_i max(0, X_ii) / (s_i s_i)` for every lane's shape of a lane-interleaved block, each
+/// sum over `i` in order from -0.0 (`scale` holds the `s_i`, `diagonal` the packed indices).
+pub fn scaled_diagonal_sums(block: &[f64], diagonal: &[usize], scale: &[f64]) -> Lane {
+    let mut sums = [-0.0; LANES];
+    for (&e, &s) in diagonal.iter().zip(scale) {
+        let square = s * s;
+        for (sum, v) in sums.iter_mut().zip(clamped_diagonal(block, e)) {
+            *sum += v / square;
+        }
+    }
+    sums
+}
+
 /// `sum_e x_e p_e` over the non-zero products `(e, p)` ([`Packing::nonzero_products_into`])
 /// for every lane of a lane-interleaved block of packed shapes (`block[e * LANES + t]`): each
 /// lane's sum in the products' order from -0.0, the bits of a [`sparse_dot`] of that lane's

@@ -365,6 +365,14 @@ impl ReachTube {
         }
     }
 
+    /// The lane blocks of sample `k` (`[np][LANES]`, see [`ReachTube`]), one per batch of
+    /// [`LANES`] directions, in order, with how many of the block's lanes are directions (the
+    /// others repeat the last one).
+    pub fn lane_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = (&[f64], usize)> + '_ {
+        let count = self.direction_count;
+        self.sample_blocks(kind, k).enumerate().map(move |(b, block)| (block, (count - b * LANES).min(LANES)))
+    }
+
     /// The lane blocks of sample `k`, one per batch of [`LANES`] directions, in order.
     fn sample_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = &[f64]> + '_ {
         let block = self.propagator.kernel.packing.len() * LANES;

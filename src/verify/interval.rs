@@ -25,8 +25,9 @@
 
 use crate::dynamics::LinearizedModel;
 use crate::linalg::{sqrt_quad_form, Mat, Vector};
+use crate::reach::tube::ShapeKind;
 use crate::reach::{ReachProblem, ReachTube};
-use reachguard_kernels::lanes::SparseRows;
+use reachguard_kernels::lanes::{least_clamped_diagonal, scaled_diagonal_sums, SparseRows};
 
 /// Largest Taylor order `K`.
 pub const MAX_ORDER: usize = 12;
@@ -64,8 +65,7 @@ impl IntervalBound {
     /// The bound for `tube` of `problem` (deviation coordinates) on `model`'s steady trajectory.
     pub fn new(problem: &ReachProblem, model: &LinearizedModel, tube: &ReachTube) -> Self {
         let n = tube.n;
-        let variances = external_variances(tube);
-        let scale = state_scale(tube, &least_variances(tube, &variances));
+        let scale = state_scale(tube, &least_variances(tube));
         let scaled_a = Mat::from_fn(n, n, |i, j| problem.a[(i, j)] * scale[j] / scale[i]);
         let delta = tube.grid.sample_step();
         let x = scaled_a.norm() * delta;
@@ -85,7 +85,7 @@ impl IntervalBound {
                 }
             })
             .collect();
-        let scaled_radius = scaled_radii(tube, &scale, &variances);
+        let scaled_radius = scaled_radii(tube, &scale);
         IntervalBound {
             delta,
             order,
@@ -183,29 +183,17 @@ fn tail(x: f64, order: usize) -> f64 {
     }
 }
 
-/// The externals' variances `max(X_d,ii, 0)`, flat `[direction][sample][state]`: the two
-/// passes below read these instead of the shapes (a quadrotor tube's shapes are 2.6 MB, their
-/// diagonals a twentieth of that).
-fn external_variances(tube: &ReachTube) -> Vec<f64> {
-    let mut out = tube.external_diagonals();
-    // Comparisons rather than `f64::max` and `min` in these loops over every shape: in wasm
-    // those are calls (their NaN rule is not the instruction's), a few percent of a `solve`.
-    // `x > 0` is false for NaN, which `max` also maps to 0.
-    out.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
-    out
-}
-
-/// Per sample and state, the least of the `variances` over the directions, flat
-/// `[sample][state]` (`+inf` for a tube without directions).
-fn least_variances(tube: &ReachTube, variances: &[f64]) -> Vec<f64> {
-    let per_direction = tube.sample_count() * tube.n;
-    let mut least = vec![f64::INFINITY; per_direction];
-    for direction in variances.chunks_exact(per_direction.max(1)) {
-        for (v, &x) in least.iter_mut().zip(direction) {
-            // The variances are never NaN (see `external_variances`).
-            if x < *v {
-                *v = x;
-            }
+/// Per sample and state, the least of the externals' variances `max(X_d,ii, 0)` over the
+/// directions, flat `[sample][state]` (`+inf` for a tube without directions). Read from each
+/// sample's lane blocks, a diagonal entry's lanes at a time (a quadrotor tube's shapes are
+/// 2.6 MB, their diagonals a twentieth of that).
+fn least_variances(tube: &ReachTube) -> Vec<f64> {
+    let n = tube.n;
+    let diagonal = &tube.propagator.kernel.packing.diagonal;
+    let mut least = vec![f64::INFINITY; tube.sample_count() * n];
+    for (k, out) in least.chunks_exact_mut(n.max(1)).enumerate() {
+        for (block, lanes) in tube.lane_blocks(ShapeKind::External, k) {
+            least_clamped_diagonal(block, diagonal, lanes, out);
         }
     }
     least
@@ -230,29 +218,23 @@ fn state_scale(tube: &ReachTube, least_variances: &[f64]) -> Vector {
 }
 
 /// Per sample `k`, `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + min_d sqrt(tr(D^{-1} X_d D^{-1}))`,
-/// from the externals' `variances`.
-fn scaled_radii(tube: &ReachTube, scale: &Vector, variances: &[f64]) -> Vec<f64> {
-    let n = tube.n.max(1);
-    let mut spread = vec![f64::INFINITY; tube.sample_count()];
-    for direction in variances.chunks_exact(n * tube.sample_count()) {
-        for (least, sample) in spread.iter_mut().zip(direction.chunks_exact(n)) {
-            // A plain loop from -0.0, as `Iterator::sum` starts (the size-optimised package
-            // called the iterator form's closure per number).
-            let mut sum = -0.0;
-            for (v, s) in sample.iter().zip(scale.iter()) {
-                sum += v / (s * s);
+/// from the externals' variances `max(X_d,ii, 0)`.
+fn scaled_radii(tube: &ReachTube, scale: &Vector) -> Vec<f64> {
+    let diagonal = &tube.propagator.kernel.packing.diagonal;
+    (0..tube.sample_count())
+        .map(|k| {
+            let mut spread = f64::INFINITY;
+            for (block, lanes) in tube.lane_blocks(ShapeKind::External, k) {
+                for &sum in &scaled_diagonal_sums(block, diagonal, scale.as_slice())[..lanes] {
+                    let value = sum.sqrt();
+                    if value < spread {
+                        spread = value;
+                    }
+                }
             }
-            let value = sum.sqrt();
-            // `min` keeps `least` where `value` is NaN; so does this.
-            if value < *least {
-                *least = value;
-            }
-        }
-    }
-    spread
-        .iter()
-        .enumerate()
-        .map(|(k, s)| tube.centers[k].component_div(scale).norm() + if s.is_finite() { *s } else { 0.0 })
+            let spread = if spread.is_finite() { spread } else { 0.0 };
+            tube.centers[k].component_div(scale).norm() + spread
+        })
         .collect()
 }
 
