@@ -402,7 +402,7 @@ fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lan
 }
 
 /// `v` as `len` zeros, reusing its allocation when it is large enough: a tube's storage before
-/// its batches write it ([`BatchOutput`] writes only the pattern's entries of the external
+/// its batches write it ([`ShapeSink::Written`] writes only the pattern's entries of the external
 /// shapes). Here, in the crate compiled for speed, `resize` becomes one fill (`memory.fill` in
 /// wasm); in reachguard's size-optimised wasm it wrote the zeros one by one.
 pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
@@ -411,9 +411,63 @@ pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
     v
 }
 
+/// Where a batch's shapes go, lane-interleaved `[sample][np][LANES]` (see [`BatchOutput`]).
+pub enum ShapeSink<'a> {
+    /// Into this batch's part of storage already sized and zeroed ([`zeroed`]): only the
+    /// pattern's entries of the external shapes are written. For batches run on several threads.
+    Written(&'a mut [f64]),
+    /// Appended to a vector, every entry (the zeros off the pattern too), sample after sample:
+    /// batches run in order on one thread append a whole tube's storage without zeroing it
+    /// first (which took 9-13% of a tube).
+    Appended(&'a mut Vec<f64>),
+}
+
+impl ShapeSink<'_> {
+    /// Stores sample `k`'s shapes: `lanes[j]` is packed entry `entries[j]`, every other entry of
+    /// the `np` is zero.
+    #[inline(always)]
+    fn store(&mut self, k: usize, np: usize, entries: &[usize], lanes: &[Lane]) {
+        match self {
+            ShapeSink::Written(storage) => {
+                let block = &mut storage[k * np * LANES..(k + 1) * np * LANES];
+                for (&e, v) in entries.iter().zip(lanes) {
+                    block[e * LANES..(e + 1) * LANES].copy_from_slice(v);
+                }
+            }
+            ShapeSink::Appended(storage) => {
+                // The block zeroed as it is appended (in cache), then the pattern's entries.
+                let start = storage.len();
+                storage.resize(start + np * LANES, 0.0);
+                let block = &mut storage[start..];
+                for (&e, v) in entries.iter().zip(lanes) {
+                    block[e * LANES..(e + 1) * LANES].copy_from_slice(v);
+                }
+            }
+        }
+    }
+
+    /// Stores sample `k`'s shapes, every packed entry given (`lanes`, `np` of them).
+    #[inline(always)]
+    fn store_dense(&mut self, k: usize, lanes: &[Lane]) {
+        let np = lanes.len();
+        match self {
+            ShapeSink::Written(storage) => {
+                let block = &mut storage[k * np * LANES..(k + 1) * np * LANES];
+                for (o, v) in block.chunks_exact_mut(LANES).zip(lanes) {
+                    o.copy_from_slice(v);
+                }
+            }
+            ShapeSink::Appended(storage) => {
+                for v in lanes {
+                    storage.extend_from_slice(v);
+                }
+            }
+        }
+    }
+}
+
 /// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
-/// in reachguard's `ReachTube` (`internal` empty for an outer-only tube). Only the pattern's
-/// entries of the external shapes are written: the others must already be zero.
+/// in reachguard's `ReachTube` (`internal` unused for an outer-only tube).
 ///
 /// The shapes are lane-interleaved, `[sample][packed entry][lane]` with all [`LANES`] lanes
 /// (those past `count` hold the batch's last direction again, as the recursion runs them): each
@@ -423,9 +477,9 @@ pub struct BatchOutput<'a> {
     /// The batch's directions' good curves, `[direction][sample][n]`.
     pub good_curves: &'a mut [f64],
     /// Their external shapes, `[sample][np][LANES]` packed.
-    pub external: &'a mut [f64],
-    /// Their internal shapes, the same (empty for an outer-only tube).
-    pub internal: &'a mut [f64],
+    pub external: ShapeSink<'a>,
+    /// Their internal shapes, the same (unused for an outer-only tube).
+    pub internal: ShapeSink<'a>,
     /// Samples per direction.
     pub samples: usize,
     /// State dimension.
@@ -452,16 +506,10 @@ impl BatchOutput<'_> {
                 *o = l[t];
             }
         }
-        let block = p.packing.len() * LANES;
-        let external = &mut self.external[k * block..(k + 1) * block];
-        for (&e, v) in p.pattern.packed.iter().zip(&b.x) {
-            external[e * LANES..(e + 1) * LANES].copy_from_slice(v);
-        }
+        let np = p.packing.len();
+        self.external.store(k, np, &p.pattern.packed, &b.x);
         if with_internal {
-            let internal = &mut self.internal[k * block..(k + 1) * block];
-            for (o, v) in internal.chunks_exact_mut(LANES).zip(&b.gram) {
-                o.copy_from_slice(v);
-            }
+            self.internal.store_dense(k, &b.gram);
         }
     }
 }

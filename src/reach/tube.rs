@@ -7,7 +7,7 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
-use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, Start, Steps};
+use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
     block_sparse_forms, least_lane_form, unpack, with_nonzero_products, with_products, Packing, LANES,
@@ -137,21 +137,32 @@ fn compute_tube_parts(
     let propagator = Propagator::new(problem, grid.step())?;
     let samples = grid.samples + 1;
     let shapes = shape_storage_len(n, initial.len(), samples);
+    let work = tube_work(n, initial.len(), grid, with_internal);
+    let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
+    // On one thread the batches append their shapes in storage order; on several each writes
+    // its own part of storage zeroed beforehand.
+    let shape_storage = |v: Vec<f64>, len: usize| if threads <= 1 { emptied(v, len) } else { zeroed(v, len) };
     let mut tube = ReachTube {
         grid: *grid,
         n,
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
         good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
-        external: zeroed(storage.external, shapes),
-        internal: zeroed(storage.internal, if with_internal { shapes } else { 0 }),
+        external: shape_storage(storage.external, shapes),
+        internal: shape_storage(storage.internal, if with_internal { shapes } else { 0 }),
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
-    let work = tube_work(n, initial.len(), grid, with_internal);
-    let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
-    let all_finite =
-        propagate_all(&mut tube, problem, &initial, with_internal, Run { threads, isa: Isa::detected() });
+    let run = Run { threads, isa: Isa::detected() };
+    let all_finite = if threads <= 1 {
+        propagate_in_turn(&mut tube, problem, &initial, with_internal, run.isa)
+    } else {
+        propagate_all(&mut tube, problem, &initial, with_internal, run)
+    };
+    let internal = if with_internal { shapes } else { 0 };
+    if tube.external.len() != shapes || tube.internal.len() != internal {
+        return Err(Error::new(ErrorCode::Numerical, "internal error: the tube's storage was not filled"));
+    }
     if !all_finite {
         return Err(Error::new(ErrorCode::Numerical, "the tube overflowed; shorten the horizon or the step"));
     }
@@ -228,6 +239,7 @@ fn propagate_all(
         .chunks(LANES)
         .zip(outputs)
         .map(|(directions, ((good_curves, external), internal))| {
+            let (external, internal) = (ShapeSink::Written(external), ShapeSink::Written(internal));
             let out = BatchOutput { good_curves, external, internal, samples, n, count: directions.len() };
             (directions, out)
         })
@@ -238,6 +250,43 @@ fn propagate_all(
         propagate_batch_with(isa, &p.kernel, start, steps, directions, &mut out, with_internal)
     };
     map_on_threads(jobs, threads, run).into_iter().fold(true, |a, b| a & b)
+}
+
+/// [`propagate_all`] on this thread, the batches in order, each appending its shapes to the
+/// tube's (empty) storage: the storage is not zeroed first.
+fn propagate_in_turn(
+    tube: &mut ReachTube,
+    problem: &ReachProblem,
+    initial: &[Vector],
+    with_internal: bool,
+    isa: Isa,
+) -> bool {
+    let (n, samples) = (tube.n, tube.grid.samples + 1);
+    let p = &tube.propagator;
+    let start = Start { shape: problem.initial.shape(), factor: &p.initial_factor };
+    let steps = Steps { total: tube.grid.total_steps(), substeps: tube.grid.substeps };
+    let mut all_finite = true;
+    for (directions, good_curves) in
+        initial.chunks(LANES).zip(tube.good_curves.chunks_mut(LANES * samples * n))
+    {
+        let mut out = BatchOutput {
+            good_curves,
+            external: ShapeSink::Appended(&mut tube.external),
+            internal: ShapeSink::Appended(&mut tube.internal),
+            samples,
+            n,
+            count: directions.len(),
+        };
+        all_finite &= propagate_batch_with(isa, &p.kernel, start, steps, directions, &mut out, with_internal);
+    }
+    all_finite
+}
+
+/// `v` emptied with room for `len` numbers, keeping its allocation when it has that room.
+fn emptied(mut v: Vec<f64>, len: usize) -> Vec<f64> {
+    v.clear();
+    v.reserve_exact(len);
+    v
 }
 
 /// How [`propagate_all`] runs the batches: on how many threads, with which vector instructions
@@ -694,6 +743,16 @@ mod tests {
         assert!(one.external == three.external && one.internal == three.internal);
         assert!(one.good_curves == three.good_curves);
         assert!(one.external == tube.external && one.internal == tube.internal);
+        // In turn, the batches appending to empty storage: the same numbers, zeros included.
+        let mut appended = tube.clone();
+        appended.external = emptied(std::mem::take(&mut appended.external), three.external.len());
+        appended.internal = emptied(std::mem::take(&mut appended.internal), three.internal.len());
+        appended.good_curves.fill(0.0);
+        assert!(propagate_in_turn(&mut appended, &a.problem, &unit, true, Isa::detected()));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&appended.external), bits(&three.external));
+        assert_eq!(bits(&appended.internal), bits(&three.internal));
+        assert_eq!(bits(&appended.good_curves), bits(&three.good_curves));
     }
 
     #[test]
