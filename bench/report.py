@@ -309,14 +309,16 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   for the widest vector instructions the CPU has (AVX2 here, AVX-512F on the last machine; the
   same bits as SSE2 and wasm). The internal recursion's step (`Phi M`, `M' l`, the reflections)
   about a third, storing each sample (with `M M'`, 12%) another third, the external step
-  (`Phi X Phi'` on its pattern, the weights) 14%, zeroing the tube's storage 9-13% (leaving it
-  uninitialised only moved that cost into the kernels' first writes). The kernels' multiply and
+  (`Phi X Phi'` on its pattern, the weights) 14%. The shapes are stored lane-interleaved, as the
+  kernels hold them (each sample a few whole-lane copies), and a tube run on one thread appends
+  its storage block by block instead of zeroing it all first; what remains of the memory's cost
+  is its first writes (about 9% of a one-thread full tube, as `memset` of each appended block:
+  leaving the storage uninitialised only moved it into the copies). The kernels' multiply and
   add stay separate (no FMA), so that native and wasm agree bit for bit: that halves the
   arithmetic rate the vector units could give. Each lane's sums keep their order too, so the
   only independent add chains are the lanes: natively 16 good curves advance at once (four
-  256-bit registers; 10% faster than 8 here), in wasm 8 (16 were no faster in V8). The tube
-  stores packed shapes (2 aircraft x 30 directions x 201 samples x 2 shapes x 55 doubles,
-  10.6 MB).
+  256-bit registers; 10% faster than 8 here), in wasm 8 (16 were no faster in V8). The tubes
+  store packed shapes (2 aircraft x 32 lanes x 201 samples x 2 shapes x 55 doubles, 11.3 MB).
 - wasm: the module is built for size (opt-level "s", the kernels crate at 3, whose steps stay
   separate functions there: inlined they were larger and slower in V8) and with `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
   into `Float64Array`s (19 MB, V8 zero-fills them first): about a third of the call; the
