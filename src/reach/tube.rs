@@ -377,10 +377,6 @@ fn root_of_least(least: f64) -> f64 {
     }
 }
 
-/// Samples per run of [`ReachTube::full_shapes`]: the runs of a batch's lanes, `LANES * 16`
-/// shapes, stay in cache.
-const FULL_SHAPES_RUN: usize = 16;
-
 /// Which of a tube's two kinds of shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ShapeKind {
@@ -485,10 +481,19 @@ impl ReachTube {
             return Vec::new();
         }
         let (nn, samples) = (self.n * self.n, self.sample_count());
+        let positions = &self.propagator.kernel.packing.full_to_packed;
         let mut out = vec![0.0; self.direction_count * samples * nn];
-        self.for_each_unpacked_run(kind, FULL_SHAPES_RUN, &mut |d, k0, run| {
-            out[(d * samples + k0) * nn..][..run.len()].copy_from_slice(run);
-        });
+        // Block by block, each lane's shape straight to its place: every block is read once.
+        for k in 0..samples {
+            for (b, (block, lanes)) in self.lane_blocks(kind, k).enumerate() {
+                for t in 0..lanes {
+                    let shape = &mut out[((b * LANES + t) * samples + k) * nn..][..nn];
+                    for (o, &e) in shape.iter_mut().zip(positions) {
+                        *o = block[e * LANES + t];
+                    }
+                }
+            }
+        }
         out
     }
 
