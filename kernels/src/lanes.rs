@@ -320,39 +320,88 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
     acc
 }
 
-/// The lanes of entry `e` of a lane-interleaved block (`block[e * LANES + t]`), each clamped to
-/// `max(0, x)` (NaN to 0).
-fn clamped_diagonal(block: &[f64], e: usize) -> Lane {
-    let mut out = ZERO;
-    for (o, &x) in out.iter_mut().zip(&block[e * LANES..(e + 1) * LANES]) {
-        *o = if x > 0.0 { x } else { 0.0 };
+/// `max(0, x)`, NaN to 0 (a comparison: in wasm `f64::max` is a call).
+#[inline(always)]
+fn clamped(x: f64) -> f64 {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
     }
-    out
 }
 
-/// `least[i] = min(least[i], max(0, X_ii))` over the first `lanes` shapes of a lane-interleaved
-/// block, for the packed indices `diagonal` of the diagonal entries.
-pub fn least_clamped_diagonal(block: &[f64], diagonal: &[usize], lanes: usize, least: &mut [f64]) {
-    for (v, &e) in least.iter_mut().zip(diagonal) {
-        for &x in &clamped_diagonal(block, e)[..lanes] {
-            if x < *v {
-                *v = x;
+/// One sample's lane blocks in a tube's lane-interleaved storage: `batches` blocks of
+/// `[np][LANES]`, the first at `first`, each `stride` after the previous. Every lane holds a
+/// shape (a last batch's extra lanes repeat its last direction), so a least value over all
+/// lanes is the least over the directions.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleBlocks<'a> {
+    /// The storage.
+    pub storage: &'a [f64],
+    /// Where the first block starts.
+    pub first: usize,
+    /// From one block to the next.
+    pub stride: usize,
+    /// Number of blocks.
+    pub batches: usize,
+}
+
+impl SampleBlocks<'_> {
+    /// The lanes of packed entry `e` in block `b`.
+    #[inline(always)]
+    fn entry(&self, b: usize, e: usize) -> &[f64] {
+        &self.storage[self.first + b * self.stride + e * LANES..][..LANES]
+    }
+}
+
+/// `out[i] = min_d max(0, (X_d)_ii)` over the sample's shapes, for the packed indices
+/// `diagonal` of the diagonal entries (`+inf` without blocks): lane by lane across the blocks,
+/// then across the lanes, so that no comparison waits on the previous one.
+pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
+    for (o, &e) in out.iter_mut().zip(diagonal) {
+        let mut least = [f64::INFINITY; LANES];
+        for b in 0..blocks.batches {
+            for (v, &x) in least.iter_mut().zip(blocks.entry(b, e)) {
+                let x = clamped(x);
+                *v = if x < *v { x } else { *v };
             }
         }
+        *o = lane_minimum(least);
     }
 }
 
-/// `sum_i max(0, X_ii) / (s_i s_i)` for every lane's shape of a lane-interleaved block, each
-/// sum over `i` in order from -0.0 (`scale` holds the `s_i`, `diagonal` the packed indices).
-pub fn scaled_diagonal_sums(block: &[f64], diagonal: &[usize], scale: &[f64]) -> Lane {
-    let mut sums = [-0.0; LANES];
-    for (&e, &s) in diagonal.iter().zip(scale) {
-        let square = s * s;
-        for (sum, v) in sums.iter_mut().zip(clamped_diagonal(block, e)) {
-            *sum += v / square;
+/// `min_d sqrt(sum_i max(0, (X_d)_ii) / (s_i s_i))` over the sample's shapes (`+inf` without
+/// blocks), each sum over `i` in order from -0.0 (`scale` holds the `s_i`, `diagonal` the packed
+/// indices of the diagonal entries).
+pub fn least_scaled_diagonal_root(blocks: SampleBlocks<'_>, diagonal: &[usize], scale: &[f64]) -> f64 {
+    let mut least = [f64::INFINITY; LANES];
+    for b in 0..blocks.batches {
+        let mut sums = [-0.0; LANES];
+        for (&e, &s) in diagonal.iter().zip(scale) {
+            let square = s * s;
+            for (sum, &x) in sums.iter_mut().zip(blocks.entry(b, e)) {
+                *sum += clamped(x) / square;
+            }
+        }
+        for (v, sum) in least.iter_mut().zip(sums) {
+            let root = sum.sqrt();
+            *v = if root < *v { root } else { *v };
         }
     }
-    sums
+    lane_minimum(least)
+}
+
+/// `min_t v[t]`, pairwise (exact: a minimum does not round).
+#[inline(always)]
+fn lane_minimum(mut v: Lane) -> f64 {
+    let mut width = LANES / 2;
+    while width > 0 {
+        for t in 0..width {
+            v[t] = if v[t + width] < v[t] { v[t + width] } else { v[t] };
+        }
+        width /= 2;
+    }
+    v[0]
 }
 
 /// `sum_e x_e p_e` over the non-zero products `(e, p)` ([`Packing::nonzero_products_into`])
@@ -483,6 +532,40 @@ mod tests {
         let indefinite: Vec<Lane> = xl.iter().map(|v| v.map(|x| -x)).collect();
         assert_eq!(dense.size(&indefinite)[0], 7.0);
         assert_eq!(dense.size(&vec![ZERO; 6])[0], 0.0);
+    }
+
+    #[test]
+    fn the_sample_minima_are_the_plain_minima_over_the_shapes() {
+        // Two blocks of two packed entries, 3 samples apart in the storage; NaN and negatives clamp to 0.
+        let value = |b: usize, e: usize, t: usize| ((b * 13 + e * 7 + t * 5) % 11) as f64 - 2.5;
+        let (np, stride) = (2, 3 * 2 * LANES);
+        let mut storage = vec![f64::NAN; stride + np * LANES + 4];
+        for b in 0..2 {
+            for e in 0..np {
+                for t in 0..LANES {
+                    storage[4 + b * stride + e * LANES + t] = value(b, e, t);
+                }
+            }
+        }
+        storage[4 + LANES + 3] = f64::NAN;
+        let blocks = SampleBlocks { storage: &storage, first: 4, stride, batches: 2 };
+        let shapes = |f: &dyn Fn(usize, usize, usize) -> f64| -> Vec<[f64; 2]> {
+            (0..2).flat_map(|b| (0..LANES).map(move |t| [f(b, 0, t), f(b, 1, t)])).collect()
+        };
+        let clamp = |x: f64| if x > 0.0 { x } else { 0.0 };
+        let stored = |b: usize, e: usize, t: usize| clamp(storage[4 + b * stride + e * LANES + t]);
+        let all = shapes(&stored);
+        let mut out = [f64::NAN; 2];
+        least_clamped_diagonal(blocks, &[0, 1], &mut out);
+        for (i, o) in out.iter().enumerate() {
+            assert_eq!(*o, all.iter().map(|x| x[i]).fold(f64::INFINITY, f64::min));
+        }
+        let scale = [2.0, 0.5];
+        let expected =
+            all.iter().map(|x| (-0.0 + x[0] / 4.0 + x[1] / 0.25).sqrt()).fold(f64::INFINITY, f64::min);
+        assert_eq!(least_scaled_diagonal_root(blocks, &[0, 1], &scale), expected);
+        let none = SampleBlocks { batches: 0, ..blocks };
+        assert_eq!(least_scaled_diagonal_root(none, &[0, 1], &scale), f64::INFINITY);
     }
 
     #[test]

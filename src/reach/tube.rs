@@ -10,7 +10,8 @@
 use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
-    block_sparse_forms, least_lane_form, unpack, with_nonzero_products, with_products, Packing, LANES,
+    block_sparse_forms, least_lane_form, unpack, with_nonzero_products, with_products, Packing, SampleBlocks,
+    LANES,
 };
 use super::parallel::{map_on_threads, thread_limit};
 use super::{Propagator, ReachProblem, TimeGrid};
@@ -418,6 +419,17 @@ impl ReachTube {
         self.sample_blocks(kind, k).enumerate().map(move |(b, block)| (block, (count - b * LANES).min(LANES)))
     }
 
+    /// The external shapes' lane blocks of sample `k`, for the kernels' per-sample passes.
+    pub fn external_sample_blocks(&self, k: usize) -> SampleBlocks<'_> {
+        let block = self.propagator.kernel.packing.len() * LANES;
+        SampleBlocks {
+            storage: &self.external,
+            first: k * block,
+            stride: self.sample_count() * block,
+            batches: self.direction_count.div_ceil(LANES),
+        }
+    }
+
     /// The lane blocks of sample `k`, one per batch of [`LANES`] directions, in order.
     fn sample_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = &[f64]> + '_ {
         let block = self.propagator.kernel.packing.len() * LANES;
@@ -663,8 +675,11 @@ impl ReachTube {
         // direction, which leaves the least form as it is.
         for block in self.sample_blocks(ShapeKind::External, k) {
             for &e in &at {
+                // A plain loop: the package's size-optimised build called `copy_from_slice`.
                 let mut lane = [0.0; LANES];
-                lane.copy_from_slice(&block[e * LANES..(e + 1) * LANES]);
+                for (v, &x) in lane.iter_mut().zip(&block[e * LANES..(e + 1) * LANES]) {
+                    *v = x;
+                }
                 groups.push(lane);
             }
         }

@@ -25,9 +25,8 @@
 
 use crate::dynamics::LinearizedModel;
 use crate::linalg::{sqrt_quad_form, Mat, Vector};
-use crate::reach::tube::ShapeKind;
 use crate::reach::{ReachProblem, ReachTube};
-use reachguard_kernels::lanes::{least_clamped_diagonal, scaled_diagonal_sums, SparseRows};
+use reachguard_kernels::lanes::{least_clamped_diagonal, least_scaled_diagonal_root, SparseRows};
 
 /// Largest Taylor order `K`.
 pub const MAX_ORDER: usize = 12;
@@ -192,9 +191,7 @@ fn least_variances(tube: &ReachTube) -> Vec<f64> {
     let diagonal = &tube.propagator.kernel.packing.diagonal;
     let mut least = vec![f64::INFINITY; tube.sample_count() * n];
     for (k, out) in least.chunks_exact_mut(n.max(1)).enumerate() {
-        for (block, lanes) in tube.lane_blocks(ShapeKind::External, k) {
-            least_clamped_diagonal(block, diagonal, lanes, out);
-        }
+        least_clamped_diagonal(tube.external_sample_blocks(k), diagonal, out);
     }
     least
 }
@@ -223,15 +220,8 @@ fn scaled_radii(tube: &ReachTube, scale: &Vector) -> Vec<f64> {
     let diagonal = &tube.propagator.kernel.packing.diagonal;
     (0..tube.sample_count())
         .map(|k| {
-            let mut spread = f64::INFINITY;
-            for (block, lanes) in tube.lane_blocks(ShapeKind::External, k) {
-                for &sum in &scaled_diagonal_sums(block, diagonal, scale.as_slice())[..lanes] {
-                    let value = sum.sqrt();
-                    if value < spread {
-                        spread = value;
-                    }
-                }
-            }
+            let spread =
+                least_scaled_diagonal_root(tube.external_sample_blocks(k), diagonal, scale.as_slice());
             let spread = if spread.is_finite() { spread } else { 0.0 };
             tube.centers[k].component_div(scale).norm() + spread
         })
