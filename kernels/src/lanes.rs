@@ -354,6 +354,19 @@ impl SampleBlocks<'_> {
     }
 }
 
+/// Appends the lanes of the packed entries `at` of every block, block by block, to `groups`
+/// (`[block][entry][lane]`, the form [`least_lane_form`] reads).
+pub fn gather_entries(blocks: SampleBlocks<'_>, at: &[usize], groups: &mut Vec<Lane>) {
+    groups.reserve(blocks.batches * at.len());
+    for b in 0..blocks.batches {
+        for &e in at {
+            let mut lane = ZERO;
+            lane.copy_from_slice(blocks.entry(b, e));
+            groups.push(lane);
+        }
+    }
+}
+
 /// `out[i] = min_d max(0, (X_d)_ii)` over the sample's shapes, for the packed indices
 /// `diagonal` of the diagonal entries (`+inf` without blocks): lane by lane across the blocks,
 /// then across the lanes, so that no comparison waits on the previous one.

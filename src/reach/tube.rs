@@ -10,9 +10,11 @@
 use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
-    block_sparse_forms, least_lane_form, unpack, with_nonzero_products, with_products, Packing, SampleBlocks,
-    LANES,
+    block_sparse_forms, gather_entries, least_lane_form, unpack, with_nonzero_products, with_products,
+    Packing, SampleBlocks, LANES,
 };
+use std::sync::Arc;
+
 use super::parallel::{map_on_threads, thread_limit};
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
@@ -318,6 +320,14 @@ fn worker_threads(batches: usize, work: usize) -> usize {
     thread_limit().min(batches)
 }
 
+/// Where a tube's `p x p` blocks on some coordinates are ([`ReachTube::position_layout`]): the
+/// blocks' packing and, per packed block entry, the tube's packed entry.
+#[derive(Debug, Clone)]
+pub struct PositionLayout {
+    packing: Arc<Packing>,
+    at: Vec<usize>,
+}
+
 /// The external ellipsoids of one tube at one sample, projected on position (`p x p` blocks,
 /// packed) with the world centre: the support along a position direction costs `D p^2`
 /// instead of `D n^2`, which is what the searches for separating directions spend their time on.
@@ -325,7 +335,7 @@ fn worker_threads(batches: usize, work: usize) -> usize {
 /// `l` meets [`LANES`] shapes per multiply-add (each shape's sum keeps its order: the same bits as
 /// one shape at a time).
 pub struct PositionExternals {
-    packing: Packing,
+    packing: Arc<Packing>,
     centre: Vector,
     /// `[group][packed entry][lane]`; a last, partial group repeats its last direction (as the
     /// storage's padding lanes do).
@@ -663,27 +673,37 @@ impl ReachTube {
     /// The external shapes at sample `k` restricted to the coordinates `axes`, with `centre` (the
     /// world centre on those axes), for cheap supports along directions in that subspace.
     pub fn position_externals(&self, k: usize, axes: &[usize], centre: Vector) -> PositionExternals {
-        let block_packing = Packing::new(axes.len());
+        self.position_externals_in(k, &self.position_layout(axes), centre)
+    }
+
+    /// Where this tube's blocks on the coordinates `axes` are, for
+    /// [`Self::position_externals_in`] at every sample.
+    pub fn position_layout(&self, axes: &[usize]) -> PositionLayout {
+        let block = Packing::new(axes.len());
         let packing = &self.propagator.kernel.packing;
-        let at: Vec<usize> = block_packing
-            .entries
-            .iter()
-            .map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]])
-            .collect();
-        let mut groups = Vec::with_capacity(self.direction_count.div_ceil(LANES) * block_packing.len());
+        let at =
+            block.entries.iter().map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]]).collect();
+        PositionLayout { packing: Arc::new(block), at }
+    }
+
+    /// [`Self::position_externals`] with the blocks' `layout` from [`Self::position_layout`]
+    /// (the verifier asks at every sample of both aircraft, each search step many times).
+    pub fn position_externals_in(
+        &self,
+        k: usize,
+        layout: &PositionLayout,
+        centre: Vector,
+    ) -> PositionExternals {
         // A group is a batch's lanes as stored: a last, partial batch's extra lanes repeat its last
         // direction, which leaves the least form as it is.
-        for block in self.sample_blocks(ShapeKind::External, k) {
-            for &e in &at {
-                // A plain loop: the package's size-optimised build called `copy_from_slice`.
-                let mut lane = [0.0; LANES];
-                for (v, &x) in lane.iter_mut().zip(&block[e * LANES..(e + 1) * LANES]) {
-                    *v = x;
-                }
-                groups.push(lane);
-            }
+        let mut groups = Vec::new();
+        gather_entries(self.external_sample_blocks(k), &layout.at, &mut groups);
+        PositionExternals {
+            packing: Arc::clone(&layout.packing),
+            centre,
+            groups,
+            directions: self.direction_count,
         }
-        PositionExternals { packing: block_packing, centre, groups, directions: self.direction_count }
     }
 
     /// Lower bound on `rho(l | R(t_k))` from the inner tube: the largest internal support.

@@ -32,6 +32,7 @@ use crate::reach::{ReachTube, SubspaceBound};
 use crate::scenario::PreparedAircraft;
 use interval::IntervalBound;
 
+use crate::reach::tube::PositionLayout;
 use crate::reach::PositionExternals;
 
 /// Random local-search trials per sample when the first candidates do not pass.
@@ -44,6 +45,8 @@ pub struct WorldTube<'a> {
     /// Its tube (deviation coordinates).
     pub tube: &'a ReachTube,
     bound: IntervalBound,
+    /// Where the tube's position blocks are.
+    layout: PositionLayout,
     /// The rigorous per-step bounds for position directions and for their images under `A'`
     /// (the interval bound's first order), built when first asked for: only samples that the
     /// externals do not prove need them.
@@ -60,7 +63,8 @@ impl<'a> WorldTube<'a> {
     /// Pairs `aircraft` with its `tube`.
     pub fn new(aircraft: &'a PreparedAircraft, tube: &'a ReachTube) -> Self {
         let bound = IntervalBound::new(&aircraft.problem, &aircraft.model, tube);
-        WorldTube { aircraft, tube, bound, rigorous: OnceLock::new() }
+        let layout = tube.position_layout(&aircraft.model.position_axes);
+        WorldTube { aircraft, tube, bound, layout, rigorous: OnceLock::new() }
     }
 
     fn rigorous(&self) -> &RigorousBounds {
@@ -117,7 +121,7 @@ impl<'a> WorldTube<'a> {
 
     /// The externals at sample `k` restricted to position, for many cheap support evaluations.
     fn position_externals(&self, k: usize) -> PositionExternals {
-        self.tube.position_externals(k, &self.aircraft.model.position_axes, self.position(k))
+        self.tube.position_externals_in(k, &self.layout, self.position(k))
     }
 
     /// The best upper bound of the world support: externals and the rigorous per-step bound.
