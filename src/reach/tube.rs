@@ -504,17 +504,24 @@ impl ReachTube {
         }
         let (nn, samples) = (self.n * self.n, self.sample_count());
         let positions = &self.propagator.kernel.packing.full_to_packed;
-        let mut out = vec![0.0; self.direction_count * samples * nn];
-        // Block by block, each lane's shape straight to its place: every block is read once.
-        for k in 0..samples {
-            for (b, (block, lanes)) in self.lane_blocks(kind, k).enumerate() {
+        let mut out = Vec::with_capacity(self.direction_count * samples * nn);
+        // A batch at a time into a buffer, block by block (every block read once), then its
+        // directions appended in order: the output is never zeroed first.
+        let mut batch = vec![0.0; LANES * samples * nn];
+        let storage = self.storage(kind);
+        let block_len = self.propagator.kernel.packing.len() * LANES;
+        for b in 0..self.direction_count.div_ceil(LANES) {
+            let lanes = (self.direction_count - b * LANES).min(LANES);
+            for k in 0..samples {
+                let block = &storage[(b * samples + k) * block_len..][..block_len];
                 for t in 0..lanes {
-                    let shape = &mut out[((b * LANES + t) * samples + k) * nn..][..nn];
+                    let shape = &mut batch[(t * samples + k) * nn..][..nn];
                     for (o, &e) in shape.iter_mut().zip(positions) {
                         *o = block[e * LANES + t];
                     }
                 }
             }
+            out.extend_from_slice(&batch[..lanes * samples * nn]);
         }
         out
     }
