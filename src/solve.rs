@@ -20,8 +20,12 @@ use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
+#[cfg(target_arch = "wasm32")]
+use crate::reach::compute_outer_tube;
 use crate::reach::parallel::{join, map_on_threads, thread_limit};
-use crate::reach::{compute_outer_tube, ReachTube, TubeJob};
+#[cfg(not(target_arch = "wasm32"))]
+use crate::reach::{compute_outer_tube_reusing, compute_tubes_reusing};
+use crate::reach::{ReachTube, TubeJob};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::data::QuadratureCache;
@@ -491,8 +495,9 @@ struct Round {
     rounds: usize,
 }
 
-/// Runs the rounds of one attempt at `k`: synthesise, verify, add the failures, repeat.
-fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
+/// Runs the rounds of one attempt at `k`: synthesise, verify, add the failures, repeat. The
+/// first round's tubes are computed in the memory of the `spare` ones.
+fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Result<Round> {
     let prepared = planner.prepared;
     let separation = prepared.scenario.separation;
     let mut rounds = 0;
@@ -503,15 +508,18 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
         let Some(finals) = &synthesis.finals else {
             return Ok(Round { synthesis, certificate: None, tubes: None, rounds });
         };
+        // Natively, each round's tubes are computed in the memory of the last ones.
         let tubes = match previous_tubes.take() {
             // B's final set is the previous round's, and so is its tube.
             Some(mut tubes) if synthesis.part_one_repeated => {
                 let other = planner.encounter.other;
-                tubes[other] =
-                    compute_outer_tube(&finals[other].problem, &prepared.grid, &finals[other].directions)?;
+                let (old, a) = (tubes.remove(other), &finals[other]);
+                tubes.insert(other, outer_tube_in(old, a, prepared)?);
                 tubes
             }
-            _ => compute_outer_tubes(prepared, finals)?,
+            previous => {
+                outer_tubes_in(previous.unwrap_or_else(|| std::mem::take(&mut spare)), prepared, finals)?
+            }
         };
         let worlds = world_tubes(finals, &tubes);
         let certificate = certify_worlds(&worlds, separation, &planner.hints())?;
@@ -531,6 +539,45 @@ fn attempt(planner: &mut Planner<'_>, k: f64) -> Result<Round> {
         }
         drop(worlds);
         previous_tubes = Some(tubes);
+    }
+}
+
+/// [`compute_outer_tubes`] in the memory of the `old` tubes. Native only: the allocator in
+/// wasm keeps freed memory mapped, so reusing it gains nothing there (and the code would add
+/// 0.7 KB gzipped to the package).
+fn outer_tubes_in(
+    old: Vec<ReachTube>,
+    prepared: &PreparedScenario,
+    aircraft: &[PreparedAircraft],
+) -> Result<Vec<ReachTube>> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let jobs: Vec<TubeJob<'_>> = aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
+        compute_tubes_reusing(&jobs, &prepared.grid, false, old)
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        drop(old);
+        compute_outer_tubes(prepared, aircraft)
+    }
+}
+
+/// [`compute_outer_tube`] of `aircraft` in the memory of the `old` tube (native only, as
+/// [`outer_tubes_in`]).
+fn outer_tube_in(
+    old: ReachTube,
+    aircraft: &PreparedAircraft,
+    prepared: &PreparedScenario,
+) -> Result<ReachTube> {
+    let (problem, grid, directions) = (&aircraft.problem, &prepared.grid, aircraft.directions.as_slice());
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        compute_outer_tube_reusing(problem, grid, directions, old)
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        drop(old);
+        compute_outer_tube(problem, grid, directions)
     }
 }
 
@@ -609,7 +656,8 @@ fn plan(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Result<Plan> {
         if index > 0 {
             k *= K_DECREASE;
         }
-        let round = attempt(&mut planner, k)?;
+        let spare = last.take().and_then(|round| round.tubes).unwrap_or_default();
+        let round = attempt(&mut planner, k, spare)?;
         let certificate = round.certificate.as_ref();
         attempts.push(Attempt {
             k,

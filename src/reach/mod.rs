@@ -23,7 +23,10 @@ pub use projection::{
 pub use propagator::Propagator;
 pub use subspace_bound::SubspaceBound;
 pub use support::{ExactSupport, SupportEstimate};
-pub use tube::{compute_outer_tube, compute_tube, compute_tubes, PositionExternals, ReachTube, TubeJob};
+pub use tube::{
+    compute_outer_tube, compute_outer_tube_reusing, compute_tube, compute_tubes, compute_tubes_reusing,
+    PositionExternals, ReachTube, TubeJob,
+};
 
 use crate::dynamics::LinearSystem;
 use crate::ellipsoid::Ellipsoid;

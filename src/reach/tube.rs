@@ -71,6 +71,32 @@ pub type TubeJob<'a> = (&'a ReachProblem, &'a [Vector]);
 /// every tube's memory stays with one core; else each tube is split over the threads by its
 /// batches. The first error, in job order, is returned.
 pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool) -> Result<Vec<ReachTube>> {
+    tubes_in(jobs, grid, with_internal, std::iter::repeat_with(Storage::default))
+}
+
+/// [`compute_tubes`] in the memory of `old` tubes, which it consumes (the first job's tube in
+/// the first old tube's, and so on; jobs past them get new memory): the same bits. With the
+/// system allocator, rounds that recompute tubes of the same size then write memory already
+/// mapped: natively, a tube's first writes to fresh memory page-faulted for about 14% of a
+/// one-thread quadrotor `solve` (mimalloc, which the CLI and the benchmarks use, keeps freed
+/// memory mapped, and so does the allocator in wasm).
+pub fn compute_tubes_reusing(
+    jobs: &[TubeJob<'_>],
+    grid: &TimeGrid,
+    with_internal: bool,
+    old: Vec<ReachTube>,
+) -> Result<Vec<ReachTube>> {
+    let storages =
+        old.into_iter().map(ReachTube::into_storage).chain(std::iter::repeat_with(Storage::default));
+    tubes_in(jobs, grid, with_internal, storages)
+}
+
+fn tubes_in(
+    jobs: &[TubeJob<'_>],
+    grid: &TimeGrid,
+    with_internal: bool,
+    storages: impl Iterator<Item = Storage>,
+) -> Result<Vec<ReachTube>> {
     let one = |&(problem, directions): &TubeJob<'_>, threads: usize, storage: Storage| {
         compute_tube_parts(problem, grid, directions, with_internal, threads, storage)
     };
@@ -78,11 +104,13 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
     let work = jobs.iter().map(|&(p, d)| tube_work(p.state_dim(), d.len(), grid, with_internal)).sum();
     let threads = worker_threads(batches, work);
     if threads <= 1 || jobs.len() < threads {
-        return jobs.iter().map(|job| one(job, usize::MAX, Storage::default())).collect();
+        return jobs.iter().zip(storages).map(|(job, storage)| one(job, usize::MAX, storage)).collect();
     }
     // The storage is reserved here and only written by the pool's threads: the tubes are freed
     // by this thread, whose allocator then has the memory for the next call.
-    let reserved: Vec<_> = jobs.iter().map(|job| (job, Storage::reserve(job, grid, with_internal))).collect();
+    let reserved: Vec<_> = (jobs.iter().zip(storages))
+        .map(|(job, storage)| (job, storage.reserved(job, grid, with_internal)))
+        .collect();
     map_on_threads(reserved, threads, |(job, storage)| one(job, 1, storage)).into_iter().collect()
 }
 
@@ -96,8 +124,19 @@ pub fn compute_outer_tube(
     compute_tube_parts(problem, grid, directions, false, usize::MAX, Storage::default())
 }
 
+/// [`compute_outer_tube`] in the memory of the `old` tube, which it consumes (see
+/// [`compute_tubes_reusing`]): the same bits.
+pub fn compute_outer_tube_reusing(
+    problem: &ReachProblem,
+    grid: &TimeGrid,
+    directions: &[Vector],
+    old: ReachTube,
+) -> Result<ReachTube> {
+    compute_tube_parts(problem, grid, directions, false, usize::MAX, old.into_storage())
+}
+
 /// Memory for a tube's bulk storage, allocated (not yet written) by the thread that will free
-/// it; [`compute_tube_parts`] sizes and fills it.
+/// it, or taken from a tube no longer needed; [`compute_tube_parts`] sizes and fills it.
 #[derive(Debug, Default)]
 struct Storage {
     good_curves: Vec<f64>,
@@ -106,13 +145,14 @@ struct Storage {
 }
 
 impl Storage {
-    fn reserve(&(problem, directions): &TubeJob<'_>, grid: &TimeGrid, with_internal: bool) -> Self {
+    /// `self` emptied, with room for the tube of `job`.
+    fn reserved(self, &(problem, directions): &TubeJob<'_>, grid: &TimeGrid, with_internal: bool) -> Self {
         let (n, samples) = (problem.state_dim(), grid.samples + 1);
         let shapes = shape_storage_len(n, directions.len(), samples);
         Storage {
-            good_curves: Vec::with_capacity(directions.len() * samples * n),
-            external: Vec::with_capacity(shapes),
-            internal: Vec::with_capacity(if with_internal { shapes } else { 0 }),
+            good_curves: emptied(self.good_curves, directions.len() * samples * n),
+            external: emptied(self.external, shapes),
+            internal: emptied(self.internal, if with_internal { shapes } else { 0 }),
         }
     }
 }
@@ -152,7 +192,7 @@ fn compute_tube_parts(
         centers: centre_trajectory(problem, &propagator, grid),
         good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
         external: shape_storage(storage.external, shapes),
-        internal: shape_storage(storage.internal, if with_internal { shapes } else { 0 }),
+        internal: if with_internal { shape_storage(storage.internal, shapes) } else { Vec::new() },
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
@@ -401,6 +441,11 @@ pub enum ShapeKind {
 /// `k < sample_count()` and directions `l` of the state dimension; they panic otherwise (the
 /// indices come from the tube itself; the JS API validates what users pass before calling).
 impl ReachTube {
+    /// The tube's bulk memory, for another tube to be computed in.
+    fn into_storage(self) -> Storage {
+        Storage { good_curves: self.good_curves, external: self.external, internal: self.internal }
+    }
+
     /// Number of samples (`grid.samples + 1`).
     pub fn sample_count(&self) -> usize {
         self.grid.samples + 1
@@ -769,6 +814,45 @@ mod tests {
         let jobs = [jobs[0], (&b.problem, bad.as_slice())];
         let e = compute_tubes(&jobs, &prepared.grid, true).unwrap_err();
         assert_eq!(e.path, "directions[0]");
+    }
+
+    #[test]
+    fn tubes_computed_in_the_memory_of_old_ones_are_the_fresh_tubes() {
+        let quadrotor =
+            prepare(&parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap());
+        let fixedwing =
+            prepare(&parse_scenario(include_str!("../../scenarios/fixedwing-pair.json")).unwrap());
+        let (quadrotor, fixedwing) = (quadrotor.unwrap(), fixedwing.unwrap());
+        let jobs: Vec<TubeJob<'_>> =
+            quadrotor.aircraft.iter().map(|x| (&x.problem, x.directions.as_slice())).collect();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for with_internal in [true, false] {
+            let fresh = compute_tubes(&jobs, &quadrotor.grid, with_internal).unwrap();
+            // Old tubes of other sizes (smaller, larger, with and without internals), their
+            // numbers spoilt: nothing of them may show through.
+            let w = &fixedwing.aircraft[0];
+            let mut old = vec![
+                compute_outer_tube(&w.problem, &fixedwing.grid, &w.directions).unwrap(),
+                compute_tube(&w.problem, &fixedwing.grid, &w.directions).unwrap(),
+                compute_tube(jobs[0].0, &quadrotor.grid, jobs[0].1).unwrap(),
+            ];
+            for t in &mut old {
+                for v in [&mut t.external, &mut t.internal, &mut t.good_curves] {
+                    v.fill(f64::NAN);
+                }
+            }
+            let spare = old.pop().unwrap();
+            let reused = compute_tubes_reusing(&jobs, &quadrotor.grid, with_internal, old).unwrap();
+            for (r, f) in reused.iter().zip(&fresh) {
+                assert_eq!(bits(&r.external), bits(&f.external));
+                assert_eq!(bits(&r.internal), bits(&f.internal));
+                assert_eq!(bits(&r.good_curves), bits(&f.good_curves));
+            }
+            let one = compute_outer_tube_reusing(jobs[1].0, &quadrotor.grid, jobs[1].1, spare).unwrap();
+            let alone = compute_outer_tube(jobs[1].0, &quadrotor.grid, jobs[1].1).unwrap();
+            assert!(bits(&one.external) == bits(&alone.external) && one.internal.is_empty());
+            assert_eq!(bits(&one.good_curves), bits(&alone.good_curves));
+        }
     }
 
     #[test]
