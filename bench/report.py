@@ -2,7 +2,8 @@
 
     python bench/report.py --in DIR --md OUT.md --plots PLOTDIR
 
-DIR holds what the run measured: machine.json, native.json (examples/bench_suite.rs),
+DIR holds what the run measured: machine.json, probe.json (bench/probe.mjs, the host's speed at
+the start and end of the run), native.json (examples/bench_suite.rs),
 wasm-fixed.json (bench/node-bench.mjs), wasm-scaling.jsonl (bench/wasm-point.mjs, one line per
 scenario), page.json (bench/page-bench.mjs), peers-et.json and peers-cvxpy.json (python/peers/).
 A missing file becomes "not measured" in the report, never a made-up number.
@@ -58,9 +59,23 @@ def verdict(value, target) -> str:
     return "met" if value < target else f"missed ({value / target:.1f}x)"
 
 
-def machine_section(m, native=None) -> list[str]:
+def probe_section(probes) -> list[str]:
+    if not probes:
+        return ["Host speed probe: not measured."]
+    times = "; ".join(
+        f"{p['medianMs']:.1f} ms at the {p['label']} ({p['minMs']:.1f}-{p['maxMs']:.1f}, {p['runs']} runs)"
+        for p in probes
+    )
+    return [
+        f"Host speed probe (`bench/probe.mjs`, {probes[0]['multiplyAdds'] / 1e6:.2f} M multiply-adds "
+        f"in plain JS, not the engine): {times}. The host of this VM has at times run the same "
+        "code at half its usual speed for hours: compare the probe before comparing two runs' figures.",
+    ]
+
+
+def machine_section(m, native=None, probes=None) -> list[str]:
     if not m:
-        return ["Machine: not recorded."]
+        return ["Machine: not recorded.", "", *probe_section(probes)]
     peak = m.get("peakGflops", {})
     isa = (native or {}).get("kernelIsa")
     kernels = [
@@ -77,6 +92,8 @@ def machine_section(m, native=None) -> list[str]:
         f"cycle at {m.get('ghz', '?')} GHz: **{peak.get('scalar', float('nan')):.1f} GFlop/s**; "
         f"the vector units ({m.get('vector', '?')}): {peak.get('vector', float('nan')):.0f} GFlop/s.",
         *kernels,
+        "",
+        *probe_section(probes),
     ]
 
 
@@ -352,6 +369,7 @@ def main() -> None:
     args = parser.parse_args()
     d = args.directory
     machine, native, wasm = load(d, "machine.json"), load(d, "native.json"), load(d, "wasm-fixed.json")
+    probes = load(d, "probe.json")
     wasm_points, page = load(d, "wasm-scaling.jsonl"), load(d, "page.json")
     et, cv = load(d, "peers-et.json"), load(d, "peers-cvxpy.json")
     link_prefix = os.path.relpath(args.plots, args.md.parent) + "/"
@@ -362,7 +380,7 @@ def main() -> None:
         "sizes into `target/bench-quick/` and leaves this file alone). Timings are medians with "
         "min-max over the runs stated; ratios to peers come from the same run.",
         "",
-        *machine_section(machine, native),
+        *machine_section(machine, native, probes),
         "",
         "## The targets of issues 2-5 (quadrotor scenario)",
         "",

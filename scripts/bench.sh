@@ -4,11 +4,12 @@
 # systems), the same in wasm under Node (bench/node-bench.mjs, bench/wasm-point.mjs per
 # scenario), the page in Chromium (bench/page-bench.mjs), the peers on identical problems
 # (python/peers/), then bench/report.py writes the report and the plots.
-#   bash scripts/bench.sh            full run (about 10-20 minutes here)
+#   bash scripts/bench.sh            full run (about 18-26 minutes here)
 #   bash scripts/bench.sh --quick    tiny sizes, one run each (about a minute): writes the report
 #                                    into target/bench-quick/ and leaves BENCHMARKS.md alone; the
 #                                    test command runs it so the scripts cannot rot
-# Best run on an idle machine: timings share the cores with anything else running.
+# Best run on an idle machine: timings share the cores with anything else running. The host's
+# own speed is probed at the start and the end (bench/probe.mjs) and reported beside the machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=""
@@ -38,6 +39,7 @@ cargo build --release --bin reachguard --example bench_suite
 if [[ -z "$quick" || ! -f pkg/reachguard_bg.wasm ]]; then bash scripts/build-package.sh; fi
 bash scripts/python-env.sh .venv-bench python/requirements-bench.txt
 node bench/machine.mjs "$out/machine.json"
+node bench/probe.mjs "$out/probe.json" start $quick
 
 echo "== bench: native suite"
 target/release/examples/bench_suite --out "$out" $quick
@@ -54,6 +56,7 @@ REACHGUARD_BIN="$PWD/target/release/reachguard" .venv-bench/bin/python python/pe
 REACHGUARD_BIN="$PWD/target/release/reachguard" .venv-bench/bin/python python/peers/cvxpy_bench.py $quick --json "$out/peers-cvxpy.json"
 
 echo "== bench: report"
+node bench/probe.mjs "$out/probe.json" end $quick
 .venv-bench/bin/python bench/report.py --in "$out" --md "$md" --plots "$plots"
 if [[ -n "$quick" ]] && grep -n "not measured" "$md"; then
   echo "bench --quick: a part of the benchmark run measured nothing (above)" >&2
