@@ -20,12 +20,8 @@ use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
-#[cfg(target_arch = "wasm32")]
-use crate::reach::compute_outer_tube;
 use crate::reach::parallel::{join, map_on_threads, thread_limit};
-#[cfg(not(target_arch = "wasm32"))]
-use crate::reach::{compute_outer_tube_reusing, compute_tubes_reusing};
-use crate::reach::{ReachTube, TubeJob};
+use crate::reach::{compute_outer_tube_reusing, compute_tubes_reusing, ReachTube, TubeJob};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::data::QuadratureCache;
@@ -194,7 +190,7 @@ pub struct SolveRun {
 
 /// Tubes of every aircraft.
 pub fn compute_tubes(prepared: &PreparedScenario, aircraft: &[PreparedAircraft]) -> Result<Vec<ReachTube>> {
-    tubes_of(prepared, aircraft, true)
+    tubes_of(prepared, aircraft, true, Vec::new())
 }
 
 /// Outer tubes of every aircraft (no internal approximations): what the verifier needs.
@@ -202,16 +198,19 @@ pub fn compute_outer_tubes(
     prepared: &PreparedScenario,
     aircraft: &[PreparedAircraft],
 ) -> Result<Vec<ReachTube>> {
-    tubes_of(prepared, aircraft, false)
+    tubes_of(prepared, aircraft, false, Vec::new())
 }
 
+/// The tubes of `aircraft`, natively in the memory of the `old` tubes
+/// ([`compute_tubes_reusing`]).
 fn tubes_of(
     prepared: &PreparedScenario,
     aircraft: &[PreparedAircraft],
     with_internal: bool,
+    old: Vec<ReachTube>,
 ) -> Result<Vec<ReachTube>> {
     let jobs: Vec<TubeJob<'_>> = aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
-    crate::reach::compute_tubes(&jobs, &prepared.grid, with_internal)
+    compute_tubes_reusing(&jobs, &prepared.grid, with_internal, old)
 }
 
 /// Certifies every pair of `aircraft` with their `tubes`; the `hints` are tried for the pair of
@@ -514,11 +513,14 @@ fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Resu
             Some(mut tubes) if synthesis.part_one_repeated => {
                 let other = planner.encounter.other;
                 let (old, a) = (tubes.remove(other), &finals[other]);
-                tubes.insert(other, outer_tube_in(old, a, prepared)?);
+                tubes.insert(
+                    other,
+                    compute_outer_tube_reusing(&a.problem, &prepared.grid, &a.directions, old)?,
+                );
                 tubes
             }
             previous => {
-                outer_tubes_in(previous.unwrap_or_else(|| std::mem::take(&mut spare)), prepared, finals)?
+                tubes_of(prepared, finals, false, previous.unwrap_or_else(|| std::mem::take(&mut spare)))?
             }
         };
         let worlds = world_tubes(finals, &tubes);
@@ -542,45 +544,6 @@ fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Resu
     }
 }
 
-/// [`compute_outer_tubes`] in the memory of the `old` tubes. Native only: the allocator in
-/// wasm keeps freed memory mapped, so reusing it gains nothing there (and the code would add
-/// 0.7 KB gzipped to the package).
-fn outer_tubes_in(
-    old: Vec<ReachTube>,
-    prepared: &PreparedScenario,
-    aircraft: &[PreparedAircraft],
-) -> Result<Vec<ReachTube>> {
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        let jobs: Vec<TubeJob<'_>> = aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
-        compute_tubes_reusing(&jobs, &prepared.grid, false, old)
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        drop(old);
-        compute_outer_tubes(prepared, aircraft)
-    }
-}
-
-/// [`compute_outer_tube`] of `aircraft` in the memory of the `old` tube (native only, as
-/// [`outer_tubes_in`]).
-fn outer_tube_in(
-    old: ReachTube,
-    aircraft: &PreparedAircraft,
-    prepared: &PreparedScenario,
-) -> Result<ReachTube> {
-    let (problem, grid, directions) = (&aircraft.problem, &prepared.grid, aircraft.directions.as_slice());
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        compute_outer_tube_reusing(problem, grid, directions, old)
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        drop(old);
-        compute_outer_tube(problem, grid, directions)
-    }
-}
-
 /// Which initial tubes [`solve_with`] hands back in [`SolveRun::initial_tubes`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InitialTubes {
@@ -598,7 +561,7 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
 /// Runs the whole pipeline on a two-aircraft scenario.
 pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> Result<SolveRun> {
     let separation = prepared.scenario.separation;
-    let tubes = tubes_of(prepared, &prepared.aircraft, initial_tubes == InitialTubes::Full)?;
+    let tubes = tubes_of(prepared, &prepared.aircraft, initial_tubes == InitialTubes::Full, Vec::new())?;
     // The initial certificate is only reported, never read by the planning: natively the two run
     // at once (the certificate of the unseparated sets, whose failing samples the verifier
     // searches hardest, took about a ninth of a quadrotor `solve`).

@@ -79,13 +79,18 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
 /// system allocator, rounds that recompute tubes of the same size then write memory already
 /// mapped: natively, a tube's first writes to fresh memory page-faulted for about 14% of a
 /// one-thread quadrotor `solve` (mimalloc, which the CLI and the benchmarks use, keeps freed
-/// memory mapped, and so does the allocator in wasm).
+/// memory mapped). In wasm the old tubes are only dropped: its allocator never returns memory,
+/// so reuse gains nothing there, and its code cost the package 0.7 KB gzipped.
 pub fn compute_tubes_reusing(
     jobs: &[TubeJob<'_>],
     grid: &TimeGrid,
     with_internal: bool,
     old: Vec<ReachTube>,
 ) -> Result<Vec<ReachTube>> {
+    if cfg!(target_arch = "wasm32") {
+        drop(old);
+        return compute_tubes(jobs, grid, with_internal);
+    }
     let storages =
         old.into_iter().map(ReachTube::into_storage).chain(std::iter::repeat_with(Storage::default));
     tubes_in(jobs, grid, with_internal, storages)
@@ -124,7 +129,7 @@ pub fn compute_outer_tube(
     compute_tube_parts(problem, grid, directions, false, usize::MAX, Storage::default())
 }
 
-/// [`compute_outer_tube`] in the memory of the `old` tube, which it consumes (see
+/// [`compute_outer_tube`] in the memory of the `old` tube, which it consumes (natively; see
 /// [`compute_tubes_reusing`]): the same bits.
 pub fn compute_outer_tube_reusing(
     problem: &ReachProblem,
@@ -132,6 +137,10 @@ pub fn compute_outer_tube_reusing(
     directions: &[Vector],
     old: ReachTube,
 ) -> Result<ReachTube> {
+    if cfg!(target_arch = "wasm32") {
+        drop(old);
+        return compute_outer_tube(problem, grid, directions);
+    }
     compute_tube_parts(problem, grid, directions, false, usize::MAX, old.into_storage())
 }
 
