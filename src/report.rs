@@ -10,7 +10,7 @@ use crate::dynamics::LinearizedModel;
 use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{stable_order, Mat, Vector};
-use crate::reach::directions::search_unit_direction;
+use crate::reach::directions::{search_unit_direction, GaussianSteps};
 use crate::reach::tube::ShapeKind;
 use crate::reach::{PositionExternals, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
@@ -336,7 +336,8 @@ fn unit_axis(n: usize) -> Vector {
 /// Maximises `f` over unit vectors near `start` (deterministic). Any direction is a valid
 /// certificate, so a local optimum is enough.
 fn hill_climb(start: &Vector, f: &dyn Fn(&Vector) -> f64) -> Vector {
-    search_unit_direction(start.clone(), f(start), f, SEARCH_TRIALS, 0.97, 0x0C10_5E57).0
+    let steps = GaussianSteps::new(0x0C10_5E57, SEARCH_TRIALS, start.len());
+    search_unit_direction(start.clone(), f(start), f, &steps, 0.97).0
 }
 
 /// Least distance between an inner ellipsoid of each aircraft (an upper bound on the distance

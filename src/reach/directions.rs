@@ -155,26 +155,50 @@ impl SplitMix64 {
     }
 }
 
+/// The Gaussian steps of a [`search_unit_direction`]: `trials` steps of `dim` normals each,
+/// drawn from [`SplitMix64`] at `seed`. A search takes them in order whatever it finds, so a
+/// fixed seed always gives the same steps: callers that search many times (the verifier, at
+/// every sample it cannot prove at once) draw them once, each normal costing twelve uniforms.
+#[derive(Debug, Clone)]
+pub struct GaussianSteps {
+    dim: usize,
+    normals: Vec<f64>,
+}
+
+impl GaussianSteps {
+    /// The steps for `trials` trials in dimension `dim` from `seed`.
+    pub fn new(seed: u64, trials: usize, dim: usize) -> Self {
+        let mut rng = SplitMix64(seed);
+        let mut normals = vec![0.0; trials * dim];
+        for z in &mut normals {
+            *z = rng.normal();
+        }
+        GaussianSteps { dim, normals }
+    }
+}
+
 /// Maximises `f` over unit vectors near `start` (with `f(start) = start_value`) by random local
-/// search: `trials` Gaussian steps from the best so far, the step shrinking by `shrink` after
-/// each failure; deterministic for a given `seed`. Returns the best direction and its value.
+/// search: one trial per step of `steps`, from the best so far, the step scaled by a radius that
+/// shrinks by `shrink` after each failure. Returns the best direction and its value (`start`'s,
+/// unimproved, if the steps' dimension is not `start`'s: any direction is a valid one).
 pub fn search_unit_direction(
     start: Vector,
     start_value: f64,
     f: &dyn Fn(&Vector) -> f64,
-    trials: usize,
+    steps: &GaussianSteps,
     shrink: f64,
-    seed: u64,
 ) -> (Vector, f64) {
-    let mut rng = SplitMix64(seed);
     let (mut best, mut best_value) = (start, start_value);
     let mut radius = 0.3;
     // One buffer for every trial: the verifier runs this search at each sample it cannot prove
     // at once, and `f` itself is cheap.
     let mut trial = Vector::zeros(best.len());
-    for _ in 0..trials {
-        for (t, b) in trial.iter_mut().zip(best.iter()) {
-            *t = b + rng.normal() * radius;
+    if steps.dim != best.len() || steps.dim == 0 {
+        return (best, best_value);
+    }
+    for step in steps.normals.chunks_exact(steps.dim) {
+        for ((t, b), z) in trial.iter_mut().zip(best.iter()).zip(step) {
+            *t = b + z * radius;
         }
         let norm = trial.norm();
         if !(norm > 0.0 && norm.is_finite()) {
@@ -209,6 +233,22 @@ mod tests {
                 assert!(a[i].dot(&a[j]).abs() < 0.87, "directions {i} and {j} nearly parallel");
             }
         }
+    }
+
+    #[test]
+    fn the_search_climbs_with_its_steps_and_keeps_the_start_for_steps_of_another_dimension() {
+        // f peaks at e_2; from e_0 the search must get most of the way there.
+        let target = Vector::from_vec(vec![0.0, 0.0, 1.0]);
+        let f = |l: &Vector| l.dot(&target);
+        let start = Vector::from_vec(vec![1.0, 0.0, 0.0]);
+        let steps = GaussianSteps::new(0x5EA2C4, 60, 3);
+        let (best, value) = search_unit_direction(start.clone(), 0.0, &f, &steps, 0.93);
+        assert!(value > 0.9 && (value - f(&best)).abs() < 1e-15 && (best.norm() - 1.0).abs() < 1e-12);
+        // The steps are the generator's normals in order: the same search twice is the same.
+        let again = search_unit_direction(start.clone(), 0.0, &f, &GaussianSteps::new(0x5EA2C4, 60, 3), 0.93);
+        assert_eq!(again.0, best);
+        let planar = GaussianSteps::new(0x5EA2C4, 60, 2);
+        assert_eq!(search_unit_direction(start.clone(), 0.0, &f, &planar, 0.93), (start, 0.0));
     }
 
     #[test]

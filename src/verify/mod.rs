@@ -26,7 +26,7 @@ use serde::Serialize;
 use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::{Mat, Vector};
-use crate::reach::directions::search_unit_direction;
+use crate::reach::directions::{search_unit_direction, GaussianSteps};
 use crate::reach::parallel::{map_on_threads, thread_limit};
 use crate::reach::{ReachTube, SubspaceBound};
 use crate::scenario::PreparedAircraft;
@@ -37,6 +37,9 @@ use crate::reach::PositionExternals;
 
 /// Random local-search trials per sample when the first candidates do not pass.
 pub const SEARCH_TRIALS: usize = 60;
+
+/// The seed of the searches' steps (the same steps at every sample).
+const SEARCH_SEED: u64 = 0x5EA2C4;
 
 /// One aircraft's tube in world coordinates, with its interval bound.
 pub struct WorldTube<'a> {
@@ -223,11 +226,14 @@ fn certify_pair_on(
     parallel: bool,
 ) -> Result<PairCertificate> {
     let samples = first.tube.sample_count();
+    let axes = first.aircraft.model.position_axes.len();
     let blocks: Vec<_> =
         (0..samples).step_by(SAMPLE_BLOCK).map(|s| s..(s + SAMPLE_BLOCK).min(samples)).collect();
     let threads = if parallel { blocks.len() } else { 1 };
-    let certified =
-        map_on_threads(blocks, threads, |block| certify_block(first, second, separation, hints, block));
+    let steps = GaussianSteps::new(SEARCH_SEED, SEARCH_TRIALS, axes);
+    let certified = map_on_threads(blocks, threads, |block| {
+        certify_block(first, second, Pair { separation, hints, steps: &steps }, block)
+    });
     let mut sample_margins = Vec::with_capacity(samples);
     let mut interval_margins = Vec::with_capacity(samples.saturating_sub(1));
     let mut directions = Vec::new();
@@ -247,13 +253,21 @@ struct BlockMargins {
     directions: Vec<f64>,
 }
 
+/// What every block of a pair's certificate shares.
+#[derive(Clone, Copy)]
+struct Pair<'a> {
+    separation: f64,
+    hints: &'a [Hint],
+    steps: &'a GaussianSteps,
+}
+
 fn certify_block(
     first: &WorldTube<'_>,
     second: &WorldTube<'_>,
-    separation: f64,
-    hints: &[Hint],
+    pair: Pair<'_>,
     block: std::ops::Range<usize>,
 ) -> Result<BlockMargins> {
+    let Pair { separation, hints, steps } = pair;
     let samples = first.tube.sample_count();
     let mut out =
         BlockMargins { sample_margins: Vec::new(), interval_margins: Vec::new(), directions: Vec::new() };
@@ -263,7 +277,7 @@ fn certify_block(
         guesses.extend(hints.iter().filter(|h| h.sample == k).map(|h| h.direction.clone()));
         // Cheap bounds first; the rigorous per-step ones only where the cheap ones do not
         // already prove the sample and its interval.
-        let (l, mut margin) = best_direction(first, second, separation, k, &guesses)?;
+        let (l, mut margin) = best_direction(first, second, separation, k, &guesses, steps)?;
         let growth = |precise| first.growth_with(&l, k, precise) + second.growth_with(&(-&l), k, precise);
         let mut interval = margin - growth(false);
         if interval < 0.0 || margin < 0.0 {
@@ -324,6 +338,7 @@ fn best_direction(
     separation: f64,
     k: usize,
     guesses: &[Vector],
+    steps: &GaussianSteps,
 ) -> Result<(Vector, f64)> {
     let (first_externals, second_externals) = (first.position_externals(k), second.position_externals(k));
     let cheap = |l: &Vector| PositionExternals::gap(&first_externals, &second_externals, l) - separation;
@@ -355,7 +370,7 @@ fn best_direction(
         }
     }
     if best_value < 0.0 {
-        (best, best_value) = search_unit_direction(best, best_value, &cheap, SEARCH_TRIALS, 0.93, 0x5EA2C4);
+        (best, best_value) = search_unit_direction(best, best_value, &cheap, steps, 0.93);
     }
     Ok((best, best_value))
 }
