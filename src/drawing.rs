@@ -16,7 +16,9 @@ use serde::Serialize;
 use crate::error::{Error, ErrorCode, Result};
 use crate::reach::lanes::LANES;
 use crate::reach::projection::MAX_OUTLINE_POINTS;
+use crate::reach::tube::ShapeKind;
 use crate::reach::{outline_of_shapes, outline_rays, Shape2};
+use reachguard_kernels::pattern::ABSENT;
 
 /// One aircraft's tube as flat arrays (the layout of [`crate::report::LAYOUT`]).
 #[derive(Debug, Clone, Copy)]
@@ -31,57 +33,76 @@ pub struct TubeArrays<'a> {
     pub centers: &'a [f64],
     /// The external shapes, laid out as `layout` says.
     pub external: &'a [f64],
-    /// The internal shapes, the same layout.
+    /// The internal shapes, laid out as `layout` says.
     pub internal: &'a [f64],
     /// How the shapes are stored.
-    pub layout: ShapeLayout,
+    pub layout: ShapeLayout<'a>,
 }
 
 /// How the shapes of [`TubeArrays`] are stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ShapeLayout {
-    /// Full column-major `n x n` matrices, `[direction][sample][n * n]` (a result's arrays,
-    /// [`crate::report::LAYOUT`]).
+pub enum ShapeLayout<'a> {
+    /// Full column-major `n x n` matrices, `[direction][sample][n * n]`, both kinds (a result's
+    /// arrays, [`crate::report::LAYOUT`]).
     Full,
-    /// A [`crate::reach::ReachTube`]'s storage: packed lower triangles, lane-interleaved in
-    /// batches of [`crate::reach::lanes::LANES`] directions (see there).
-    Lanes,
+    /// A [`crate::reach::ReachTube`]'s storage (see there): lane-interleaved in batches of
+    /// [`crate::reach::lanes::LANES`] directions, the internal shapes packed, the external ones
+    /// on their pattern's entries alone.
+    Lanes {
+        /// Per packed entry, its slot in a stored external shape ([`ABSENT`]: a zero).
+        external_slots: &'a [usize],
+    },
 }
 
 impl TubeArrays<'_> {
-    /// Numbers per shape.
-    fn shape_len(&self) -> usize {
+    /// Numbers per shape of `kind`.
+    fn shape_len(&self, kind: ShapeKind) -> usize {
         let n = self.state_dim;
-        match self.layout {
-            ShapeLayout::Lanes => n * (n + 1) / 2,
-            ShapeLayout::Full => n * n,
+        match (self.layout, kind) {
+            (ShapeLayout::Lanes { external_slots }, ShapeKind::External) => {
+                let mut stored = 0;
+                for &s in external_slots {
+                    stored += usize::from(s != ABSENT);
+                }
+                stored
+            }
+            (ShapeLayout::Lanes { .. }, ShapeKind::Internal) => n * (n + 1) / 2,
+            (ShapeLayout::Full, _) => n * n,
         }
     }
 
-    /// How many numbers each of `external` and `internal` holds for `samples` samples.
-    fn storage_len(&self, samples: usize) -> usize {
+    /// How many numbers the shapes of `kind` take for `samples` samples.
+    fn storage_len(&self, kind: ShapeKind, samples: usize) -> usize {
         let directions = match self.layout {
-            ShapeLayout::Lanes => self.direction_count.div_ceil(LANES) * LANES,
+            ShapeLayout::Lanes { .. } => self.direction_count.div_ceil(LANES) * LANES,
             ShapeLayout::Full => self.direction_count,
         };
-        directions * samples * self.shape_len()
+        directions * samples * self.shape_len(kind)
     }
 
-    /// Where number `position` of direction `dir`'s shape at sample `k` is stored.
-    fn index(&self, samples: usize, dir: usize, k: usize, position: usize) -> usize {
+    /// Where number `position` of direction `dir`'s shape at sample `k` is stored, for shapes of
+    /// `len` numbers ([`Self::shape_len`]).
+    fn index(&self, len: usize, samples: usize, dir: usize, k: usize, position: usize) -> usize {
         match self.layout {
-            ShapeLayout::Lanes => {
-                ((dir / LANES * samples + k) * self.shape_len() + position) * LANES + dir % LANES
-            }
-            ShapeLayout::Full => (dir * samples + k) * self.shape_len() + position,
+            ShapeLayout::Lanes { .. } => ((dir / LANES * samples + k) * len + position) * LANES + dir % LANES,
+            ShapeLayout::Full => (dir * samples + k) * len + position,
         }
     }
 
-    /// Where entry `(i, j)` of a shape stands among its numbers, at `j n + i`.
-    fn entry_positions(&self) -> Vec<usize> {
+    /// Where entry `(i, j)` of a shape of `kind` stands among its numbers, at `j n + i`
+    /// ([`ABSENT`] for an entry not stored, a zero).
+    fn entry_positions(&self, kind: ShapeKind) -> Vec<usize> {
         let n = self.state_dim;
         match self.layout {
-            ShapeLayout::Lanes => crate::reach::lanes::Packing::new(n).full_to_packed,
+            ShapeLayout::Lanes { external_slots } => {
+                let mut positions = crate::reach::lanes::Packing::new(n).full_to_packed;
+                if kind == ShapeKind::External {
+                    for p in &mut positions {
+                        *p = external_slots[*p];
+                    }
+                }
+                positions
+            }
             ShapeLayout::Full => (0..n * n).collect(),
         }
     }
@@ -149,7 +170,7 @@ pub fn draw_tubes(
             centers: c,
             external: &t.external,
             internal: &t.internal,
-            layout: ShapeLayout::Lanes,
+            layout: ShapeLayout::Lanes { external_slots: &t.propagator.kernel.pattern.slots },
         })
         .collect();
     // The engine's shapes are finite (`compute_tube` refuses a tube that is not), so only the
@@ -213,8 +234,10 @@ fn sample_count(t: &TubeArrays<'_>, check: ShapeCheck) -> Result<usize> {
         );
     }
     let samples = t.centers.len() / n;
-    let expected = t.storage_len(samples);
-    for (name, values) in [("external", t.external), ("internal", t.internal)] {
+    for (name, kind, values) in
+        [("external", ShapeKind::External, t.external), ("internal", ShapeKind::Internal, t.internal)]
+    {
+        let expected = t.storage_len(kind, samples);
         if values.len() != expected || t.direction_count == 0 {
             return Err(Error::new(
                 ErrorCode::DimensionMismatch,
@@ -252,7 +275,8 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
         outer: vec![],
         inner: vec![],
     };
-    let positions = t.entry_positions();
+    let external_positions = (t.shape_len(ShapeKind::External), t.entry_positions(ShapeKind::External));
+    let internal_positions = (t.shape_len(ShapeKind::Internal), t.entry_positions(ShapeKind::Internal));
     let rays = outline_rays(options.points);
     // Per sample one small shape per direction, in reused buffers: a drawing projects every
     // direction's shapes at every sample (two aircraft, 30 directions, 201 samples: 24,000).
@@ -263,20 +287,23 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
         let centre = &t.centers[k * n..(k + 1) * n];
         let projected_centre: Vec<f64> = options.axes.iter().map(|&a| centre[a]).collect();
         // Projecting on coordinate axes keeps the centre's and the shape's entries on them.
-        let project = |values: &[f64], dir: usize| -> SmallShape {
+        let project = |values: &[f64], (len, positions): &(usize, Vec<usize>), dir: usize| {
             let axes = &options.axes;
-            let mut shape = [0.0; 9];
+            let mut shape: SmallShape = [0.0; 9];
             for c in 0..d {
                 for r in 0..d {
-                    shape[c * d + r] = values[t.index(samples, dir, k, positions[axes[c] * n + axes[r]])];
+                    shape[c * d + r] = match positions[axes[c] * n + axes[r]] {
+                        ABSENT => 0.0,
+                        at => values[t.index(*len, samples, dir, k, at)],
+                    };
                 }
             }
             shape
         };
         externals.clear();
-        externals.extend((0..t.direction_count).map(|dir| project(t.external, dir)));
+        externals.extend((0..t.direction_count).map(|dir| project(t.external, &external_positions, dir)));
         internals.clear();
-        internals.extend((0..t.direction_count).map(|dir| project(t.internal, dir)));
+        internals.extend((0..t.direction_count).map(|dir| project(t.internal, &internal_positions, dir)));
         drawing.centers.extend_from_slice(&projected_centre);
         if d == 2 {
             planar.clear();

@@ -402,57 +402,34 @@ fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lan
 }
 
 /// `v` as `len` zeros, reusing its allocation when it is large enough: a tube's storage before
-/// its batches write it ([`ShapeSink::Written`] writes only the pattern's entries of the external
-/// shapes). Here, in the crate compiled for speed, `resize` becomes one fill (`memory.fill` in
-/// wasm); in reachguard's size-optimised wasm it wrote the zeros one by one.
+/// its batches on several threads write it ([`ShapeSink::Written`]). Here, in the crate compiled
+/// for speed, `resize` becomes one fill (`memory.fill` in wasm); in reachguard's size-optimised
+/// wasm it wrote the zeros one by one.
 pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
     v.clear();
     v.resize(len, 0.0);
     v
 }
 
-/// Where a batch's shapes go, lane-interleaved `[sample][np][LANES]` (see [`BatchOutput`]).
+/// Where a batch's shapes go, lane-interleaved `[sample][stored entry][LANES]` (see
+/// [`BatchOutput`]).
 pub enum ShapeSink<'a> {
-    /// Into this batch's part of storage already sized and zeroed ([`zeroed`]): only the
-    /// pattern's entries of the external shapes are written. For batches run on several threads.
+    /// Into this batch's part of storage already sized ([`zeroed`]). For batches run on
+    /// several threads.
     Written(&'a mut [f64]),
-    /// Appended to a vector, every entry (the zeros off the pattern too), sample after sample:
-    /// batches run in order on one thread append a whole tube's storage without zeroing it
-    /// first (which took 9-13% of a tube).
+    /// Appended to a vector, sample after sample: batches run in order on one thread append a
+    /// whole tube's storage without zeroing it first (which took 9-13% of a tube).
     Appended(&'a mut Vec<f64>),
 }
 
 impl ShapeSink<'_> {
-    /// Stores sample `k`'s shapes: `lanes[j]` is packed entry `entries[j]`, every other entry of
-    /// the `np` is zero.
+    /// Stores sample `k`'s shapes, the `lanes` of each stored entry in turn.
     #[inline(always)]
-    fn store(&mut self, k: usize, np: usize, entries: &[usize], lanes: &[Lane]) {
+    fn store(&mut self, k: usize, lanes: &[Lane]) {
+        let len = lanes.len();
         match self {
             ShapeSink::Written(storage) => {
-                let block = &mut storage[k * np * LANES..(k + 1) * np * LANES];
-                for (&e, v) in entries.iter().zip(lanes) {
-                    block[e * LANES..(e + 1) * LANES].copy_from_slice(v);
-                }
-            }
-            ShapeSink::Appended(storage) => {
-                // The block zeroed as it is appended (in cache), then the pattern's entries.
-                let start = storage.len();
-                storage.resize(start + np * LANES, 0.0);
-                let block = &mut storage[start..];
-                for (&e, v) in entries.iter().zip(lanes) {
-                    block[e * LANES..(e + 1) * LANES].copy_from_slice(v);
-                }
-            }
-        }
-    }
-
-    /// Stores sample `k`'s shapes, every packed entry given (`lanes`, `np` of them).
-    #[inline(always)]
-    fn store_dense(&mut self, k: usize, lanes: &[Lane]) {
-        let np = lanes.len();
-        match self {
-            ShapeSink::Written(storage) => {
-                let block = &mut storage[k * np * LANES..(k + 1) * np * LANES];
+                let block = &mut storage[k * len * LANES..(k + 1) * len * LANES];
                 for (o, v) in block.chunks_exact_mut(LANES).zip(lanes) {
                     o.copy_from_slice(v);
                 }
@@ -469,16 +446,17 @@ impl ShapeSink<'_> {
 /// A batch's part of the tube's storage: its directions' good curves and shapes, laid out as
 /// in reachguard's `ReachTube` (`internal` unused for an outer-only tube).
 ///
-/// The shapes are lane-interleaved, `[sample][packed entry][lane]` with all [`LANES`] lanes
+/// The shapes are lane-interleaved, `[sample][stored entry][lane]` with all [`LANES`] lanes
 /// (those past `count` hold the batch's last direction again, as the recursion runs them): each
 /// sample is one contiguous block of the lane registers, so storing it is a run of whole-lane
 /// copies rather than a transposition into `count` separate shapes.
 pub struct BatchOutput<'a> {
     /// The batch's directions' good curves, `[direction][sample][n]`.
     pub good_curves: &'a mut [f64],
-    /// Their external shapes, `[sample][np][LANES]` packed.
+    /// Their external shapes on the pattern's entries, `[sample][pattern entry][LANES]` (the
+    /// others are structural zeros, not stored; see [`SymmetricPattern::slots`]).
     pub external: ShapeSink<'a>,
-    /// Their internal shapes, the same (unused for an outer-only tube).
+    /// Their internal shapes, `[sample][packed entry][LANES]` (unused for an outer-only tube).
     pub internal: ShapeSink<'a>,
     /// Samples per direction.
     pub samples: usize,
@@ -506,10 +484,10 @@ impl BatchOutput<'_> {
                 *o = l[t];
             }
         }
-        let np = p.packing.len();
-        self.external.store(k, np, &p.pattern.packed, &b.x);
+        // The external shapes on the pattern's entries alone (the others are structural zeros).
+        self.external.store(k, &b.x);
         if with_internal {
-            self.internal.store_dense(k, &b.gram);
+            self.internal.store(k, &b.gram);
         }
     }
 }

@@ -15,6 +15,7 @@
 //! the step matrix `Phi` skip its structural zeros (a quadrotor's `e^{A h}` has 23 non-zeros of
 //! 100). The external shapes keep only the entries that can be non-zero ([`crate::pattern`]).
 
+use crate::pattern::ABSENT;
 use crate::Mat;
 
 /// Good curves advanced together. Natively sixteen `f64` (four 256-bit registers, two 512-bit):
@@ -249,6 +250,18 @@ pub fn with_nonzero_products<T>(packing: &Packing, l: &[f64], f: impl FnOnce(&[(
     with_scratch(packing.len(), (0, 0.0), |out| packing.nonzero_products_into(out, l), f)
 }
 
+/// `f` of the products that `fill` writes into a scratch of `len` and counts (on the stack up to
+/// [`STACK_PRODUCTS`]): for products formed by a caller's own rule, e.g. on a pattern's active
+/// entries ([`crate::pattern::SymmetricPattern::nonzero_products_into`]).
+#[inline]
+pub fn with_product_scratch<T>(
+    len: usize,
+    fill: impl FnOnce(&mut [(usize, f64)]) -> usize,
+    f: impl FnOnce(&[(usize, f64)]) -> T,
+) -> T {
+    with_scratch(len, (0, 0.0), fill, f)
+}
+
 /// `f` of the first `fill(buffer)` entries of a buffer of `len` (on the stack up to
 /// [`STACK_PRODUCTS`], else on the heap) that `fill` writes.
 #[inline(always)]
@@ -331,9 +344,10 @@ fn clamped(x: f64) -> f64 {
 }
 
 /// One sample's lane blocks in a tube's lane-interleaved storage: `batches` blocks of
-/// `[np][LANES]`, the first at `first`, each `stride` after the previous. Every lane holds a
-/// shape (a last batch's extra lanes repeat its last direction), so a least value over all
-/// lanes is the least over the directions.
+/// `[stored entry][LANES]`, the first at `first`, each `stride` after the previous. Entries are
+/// addressed by their slot in the block ([`SymmetricPattern::slots`]; [`ABSENT`] reads as
+/// zeros). Every lane holds a shape (a last batch's extra lanes repeat its last direction), so a
+/// least value over all lanes is the least over the directions.
 #[derive(Debug, Clone, Copy)]
 pub struct SampleBlocks<'a> {
     /// The storage.
@@ -346,16 +360,22 @@ pub struct SampleBlocks<'a> {
     pub batches: usize,
 }
 
+/// What an [`ABSENT`] slot reads as.
+static ZERO_LANE: Lane = ZERO;
+
 impl SampleBlocks<'_> {
-    /// The lanes of packed entry `e` in block `b`.
+    /// The lanes of the entry in `slot` of block `b`.
     #[inline(always)]
-    fn entry(&self, b: usize, e: usize) -> &[f64] {
-        &self.storage[self.first + b * self.stride + e * LANES..][..LANES]
+    fn entry(&self, b: usize, slot: usize) -> &[f64] {
+        if slot == ABSENT {
+            return &ZERO_LANE;
+        }
+        &self.storage[self.first + b * self.stride + slot * LANES..][..LANES]
     }
 }
 
-/// Appends the lanes of the packed entries `at` of every block, block by block, to `groups`
-/// (`[block][entry][lane]`, the form [`least_lane_form`] reads).
+/// Appends the lanes of the entries in the slots `at` of every block, block by block, to
+/// `groups` (`[block][entry][lane]`, the form [`least_lane_form`] reads).
 pub fn gather_entries(blocks: SampleBlocks<'_>, at: &[usize], groups: &mut Vec<Lane>) {
     groups.reserve(blocks.batches * at.len());
     for b in 0..blocks.batches {
@@ -367,8 +387,8 @@ pub fn gather_entries(blocks: SampleBlocks<'_>, at: &[usize], groups: &mut Vec<L
     }
 }
 
-/// `out[i] = min_d max(0, (X_d)_ii)` over the sample's shapes, for the packed indices
-/// `diagonal` of the diagonal entries (`+inf` without blocks): lane by lane across the blocks,
+/// `out[i] = min_d max(0, (X_d)_ii)` over the sample's shapes, for the slots `diagonal` of the
+/// diagonal entries (`+inf` without blocks): lane by lane across the blocks,
 /// then across the lanes, so that no comparison waits on the previous one.
 pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
     for (o, &e) in out.iter_mut().zip(diagonal) {
@@ -384,8 +404,8 @@ pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out:
 }
 
 /// `min_d sqrt(sum_i max(0, (X_d)_ii) / (s_i s_i))` over the sample's shapes (`+inf` without
-/// blocks), each sum over `i` in order from -0.0 (`scale` holds the `s_i`, `diagonal` the packed
-/// indices of the diagonal entries).
+/// blocks), each sum over `i` in order from -0.0 (`scale` holds the `s_i`, `diagonal` the slots
+/// of the diagonal entries).
 pub fn least_scaled_diagonal_root(blocks: SampleBlocks<'_>, diagonal: &[usize], scale: &[f64]) -> f64 {
     let mut least = [f64::INFINITY; LANES];
     for b in 0..blocks.batches {
@@ -579,6 +599,16 @@ mod tests {
         assert_eq!(least_scaled_diagonal_root(blocks, &[0, 1], &scale), expected);
         let none = SampleBlocks { batches: 0, ..blocks };
         assert_eq!(least_scaled_diagonal_root(none, &[0, 1], &scale), f64::INFINITY);
+        // An absent slot (a structural zero, not stored) reads as zeros.
+        least_clamped_diagonal(blocks, &[ABSENT, 1], &mut out);
+        assert_eq!(out[0].to_bits(), 0.0_f64.to_bits());
+        let expected = all.iter().map(|x| (-0.0 + 0.0 + x[1] / 0.25).sqrt()).fold(f64::INFINITY, f64::min);
+        assert_eq!(least_scaled_diagonal_root(blocks, &[ABSENT, 1], &scale), expected);
+        let mut groups = Vec::new();
+        gather_entries(blocks, &[1, ABSENT], &mut groups);
+        assert_eq!(groups.len(), 4);
+        assert!(groups[1] == ZERO && groups[3] == ZERO);
+        assert!((0..LANES).all(|t| groups[2][t].to_bits() == storage[4 + stride + LANES + t].to_bits()));
     }
 
     #[test]

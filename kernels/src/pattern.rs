@@ -15,11 +15,18 @@
 use crate::lanes::{mul_add, Lane, Packing, SparseRows, LANES, ZERO};
 use crate::Mat;
 
+/// The slot in [`SymmetricPattern::slots`] of an entry that is not active: a structural zero,
+/// not stored.
+pub const ABSENT: usize = usize::MAX;
+
 /// The lower-triangle entries that may be non-zero, in packed order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymmetricPattern {
     /// Packed index (see [`Packing`]) of every active entry.
     pub packed: Vec<usize>,
+    /// Per packed index, the active index of that entry, or [`ABSENT`]: where a shape stored on
+    /// the active entries alone (as a tube stores its external shapes) keeps it.
+    pub slots: Vec<usize>,
     /// `(i, j)`, `i >= j`, of every active entry.
     pub entries: Vec<(usize, usize)>,
     /// Active indices of the diagonal entries that are active, in row order.
@@ -51,16 +58,18 @@ impl SymmetricPattern {
     fn from_mask(mask: &[bool], packing: &Packing) -> Self {
         let n = packing.n;
         let (mut packed, mut entries, mut diagonal) = (Vec::new(), Vec::new(), Vec::new());
+        let mut slots = vec![ABSENT; packing.len()];
         for (p, &(i, j)) in packing.entries.iter().enumerate() {
             if mask[j * n + i] {
                 if i == j {
                     diagonal.push(packed.len());
                 }
+                slots[p] = packed.len();
                 packed.push(p);
                 entries.push((i, j));
             }
         }
-        SymmetricPattern { packed, entries, diagonal }
+        SymmetricPattern { packed, slots, entries, diagonal }
     }
 
     /// Number of active entries.
@@ -76,6 +85,22 @@ impl SymmetricPattern {
     /// The active entries of a symmetric matrix.
     pub fn gather(&self, m: &Mat) -> Vec<f64> {
         self.entries.iter().map(|&(i, j)| m[(i, j)]).collect()
+    }
+
+    /// The products `c_ij l_i l_j` of the active entries that can be non-zero (`l_i l_j != 0`),
+    /// with their active indices, in order, into `out` (at least [`Self::len`] long); returns
+    /// how many: [`Packing::nonzero_products_into`] for a shape stored on the active entries
+    /// (the inactive ones are zeros, whose terms it leaves out as it leaves out those of the
+    /// zeros of `l`).
+    pub fn nonzero_products_into(&self, out: &mut [(usize, f64)], l: &[f64]) -> usize {
+        let mut count = 0;
+        for (s, &(i, j)) in self.entries.iter().enumerate() {
+            if l[i] != 0.0 && l[j] != 0.0 {
+                out[count] = (s, if i == j { l[i] * l[i] } else { 2.0 * l[i] * l[j] });
+                count += 1;
+            }
+        }
+        count
     }
 
     /// The active entries of a symmetric matrix, broadcast to lanes.
@@ -354,5 +379,24 @@ mod tests {
         let packed = packing.pack(&block);
         assert!(crate::lanes::dot(&packed, &ll) == crate::lanes::packed_quad_form(&packed, &packing, &l));
         assert!((crate::lanes::dot(&packed, &ll) - want).abs() < 1e-14 * want.abs());
+    }
+
+    #[test]
+    fn forms_on_the_active_entries_alone_are_the_packed_forms_bit_for_bit() {
+        let Fixture { packing, block, pattern, .. } = fixture();
+        // The slots invert the active entries' packed indices; the other entries are absent.
+        assert!(pattern.packed.iter().enumerate().all(|(s, &e)| pattern.slots[e] == s));
+        assert_eq!(pattern.slots.iter().filter(|&&s| s == ABSENT).count(), packing.len() - pattern.len());
+        let (active, packed) = (pattern.gather(&block), packing.pack(&block));
+        let mut dense = vec![(0, 0.0); packing.len()];
+        let mut sparse = vec![(0, 0.0); pattern.len()];
+        for l in [[0.3, -1.2, 0.7, 2.0, -0.4], [0.0, 1.5, 0.0, -0.2, 0.0], [0.0; 5]] {
+            let count = packing.nonzero_products_into(&mut dense, &l);
+            let full: f64 = dense[..count].iter().map(|&(e, p)| packed[e] * p).sum();
+            let count = pattern.nonzero_products_into(&mut sparse, &l);
+            assert!(sparse[..count].iter().all(|&(_, p)| p != 0.0));
+            let on_pattern: f64 = sparse[..count].iter().map(|&(s, p)| active[s] * p).sum();
+            assert_eq!(on_pattern.to_bits(), full.to_bits(), "l = {l:?}");
+        }
     }
 }

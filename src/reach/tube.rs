@@ -10,9 +10,10 @@
 use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
-    block_sparse_forms, gather_entries, least_lane_form, unpack, with_nonzero_products, with_products,
+    block_sparse_forms, gather_entries, least_lane_form, unpack, with_product_scratch, with_products,
     Packing, SampleBlocks, LANES,
 };
+use reachguard_kernels::pattern::ABSENT;
 use std::sync::Arc;
 
 use super::parallel::{map_on_threads, thread_limit};
@@ -24,16 +25,21 @@ use crate::linalg::{check_finite, Mat, Vector};
 /// A computed tube in the problem's (deviation) coordinates.
 ///
 /// Bulk storage is flat. Each shape is packed (its lower triangle, column by column,
-/// `np = n (n + 1) / 2` numbers; see [`super::lanes::Packing`]), and the shapes are
+/// `np = n (n + 1) / 2` numbers; see [`super::lanes::Packing`]); an external shape keeps only
+/// the `na` entries of the external pattern (`propagator.kernel.pattern`: the others are
+/// structural zeros, 32 of the quadrotor's 55), an internal one all `np`. The shapes are
 /// lane-interleaved as the tube kernels compute them: directions go in batches of [`LANES`],
-/// and the entry `e` of direction `d`'s shape at sample `k` is at
-/// `((d / LANES * (samples + 1) + k) * np + e) * LANES + d % LANES` (see [`shape_lanes`]). A
+/// and the entry in slot `s` ([`slot`]: the pattern's, or the packed index for an internal
+/// shape) of direction `d`'s shape at sample `k` is at
+/// `((d / LANES * (samples + 1) + k) * na + s) * LANES + d % LANES` (`np` for `na` for an
+/// internal shape; see [`shape_lanes`]). A
 /// sample's shapes are then a few contiguous blocks, which is how the verifier reads them. The
 /// last batch is whole: its lanes past the last direction repeat that direction. Good-curve
 /// directions are `[direction][sample][n]`. Reports unpack the shapes to full matrices per
 /// direction ([`crate::report::LAYOUT`]).
 ///
 /// [`shape_lanes`]: ReachTube::shape_lanes
+/// [`slot`]: ReachTube::slot
 #[derive(Debug, Clone)]
 pub struct ReachTube {
     /// The time grid.
@@ -46,9 +52,10 @@ pub struct ReachTube {
     pub centers: Vec<Vector>,
     /// Good-curve directions (unit), `[direction][sample][n]`.
     pub good_curves: Vec<f64>,
-    /// External shapes, `[batch][sample][np][LANES]` packed (see above).
+    /// External shapes, `[batch][sample][na][LANES]` on the pattern's entries (see above).
     pub external: Vec<f64>,
-    /// Internal shapes, the same layout; empty for a tube from [`compute_outer_tube`].
+    /// Internal shapes, `[batch][sample][np][LANES]` packed; empty for a tube from
+    /// [`compute_outer_tube`].
     pub internal: Vec<f64>,
     /// The step matrices the tube was computed with (for support bounds).
     pub propagator: Propagator,
@@ -154,10 +161,11 @@ struct Storage {
 }
 
 impl Storage {
-    /// `self` emptied, with room for the tube of `job`.
+    /// `self` emptied, with room for the tube of `job` (for its external shapes, room for every
+    /// packed entry: the pattern is not known yet).
     fn reserved(self, &(problem, directions): &TubeJob<'_>, grid: &TimeGrid, with_internal: bool) -> Self {
         let (n, samples) = (problem.state_dim(), grid.samples + 1);
-        let shapes = shape_storage_len(n, directions.len(), samples);
+        let shapes = shape_storage_len(n * (n + 1) / 2, directions.len(), samples);
         Storage {
             good_curves: emptied(self.good_curves, directions.len() * samples * n),
             external: emptied(self.external, shapes),
@@ -166,10 +174,10 @@ impl Storage {
     }
 }
 
-/// Numbers in the lane-interleaved storage of `directions` shapes at each of `samples` samples
-/// (whole batches of [`LANES`]).
-fn shape_storage_len(n: usize, directions: usize, samples: usize) -> usize {
-    directions.div_ceil(LANES) * LANES * samples * n * (n + 1) / 2
+/// Numbers in the lane-interleaved storage of `directions` shapes of `entries` stored entries
+/// each at each of `samples` samples (whole batches of [`LANES`]).
+fn shape_storage_len(entries: usize, directions: usize, samples: usize) -> usize {
+    directions.div_ceil(LANES) * LANES * samples * entries
 }
 
 fn compute_tube_parts(
@@ -188,7 +196,8 @@ fn compute_tube_parts(
         .collect::<Result<_>>()?;
     let propagator = Propagator::new(problem, grid.step())?;
     let samples = grid.samples + 1;
-    let shapes = shape_storage_len(n, initial.len(), samples);
+    let external = shape_storage_len(propagator.kernel.pattern.len(), initial.len(), samples);
+    let internal = if with_internal { shape_storage_len(n * (n + 1) / 2, initial.len(), samples) } else { 0 };
     let work = tube_work(n, initial.len(), grid, with_internal);
     let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
     // On one thread the batches append their shapes in storage order; on several each writes
@@ -200,8 +209,8 @@ fn compute_tube_parts(
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
         good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
-        external: shape_storage(storage.external, shapes),
-        internal: if with_internal { shape_storage(storage.internal, shapes) } else { Vec::new() },
+        external: shape_storage(storage.external, external),
+        internal: if with_internal { shape_storage(storage.internal, internal) } else { Vec::new() },
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
@@ -211,8 +220,7 @@ fn compute_tube_parts(
     } else {
         propagate_all(&mut tube, problem, &initial, with_internal, run)
     };
-    let internal = if with_internal { shapes } else { 0 };
-    if tube.external.len() != shapes || tube.internal.len() != internal {
+    if tube.external.len() != external || tube.internal.len() != internal {
         return Err(Error::new(ErrorCode::Numerical, "internal error: the tube's storage was not filled"));
     }
     if !all_finite {
@@ -280,12 +288,12 @@ fn propagate_all(
 ) -> bool {
     let (n, samples) = (tube.n, tube.grid.samples + 1);
     let p = &tube.propagator;
-    let np = p.kernel.packing.len();
+    let (na, np) = (p.kernel.pattern.len(), p.kernel.packing.len());
     let grid = &tube.grid;
     let outputs = tube
         .good_curves
         .chunks_mut(LANES * samples * n)
-        .zip(tube.external.chunks_mut(LANES * samples * np))
+        .zip(chunks_or_empty(&mut tube.external, LANES * samples * na, initial.len().div_ceil(LANES)))
         .zip(chunks_or_empty(&mut tube.internal, LANES * samples * np, initial.len().div_ceil(LANES)));
     let jobs: Vec<_> = initial
         .chunks(LANES)
@@ -370,7 +378,8 @@ fn worker_threads(batches: usize, work: usize) -> usize {
 }
 
 /// Where a tube's `p x p` blocks on some coordinates are ([`ReachTube::position_layout`]): the
-/// blocks' packing and, per packed block entry, the tube's packed entry.
+/// blocks' packing and, per packed block entry, the slot of that entry in the tube's stored
+/// external shapes ([`ABSENT`] for a structural zero).
 #[derive(Debug, Clone)]
 pub struct PositionLayout {
     packing: Arc<Packing>,
@@ -460,12 +469,62 @@ impl ReachTube {
         self.grid.samples + 1
     }
 
-    /// Where direction `d`'s shape at sample `k` is stored: the start of its lane block
-    /// (`np * LANES` numbers, entry-major) and its lane; entry `e` is at
-    /// `start + e * LANES + lane`.
-    pub fn shape_lanes(&self, d: usize, k: usize) -> (usize, usize) {
-        let block = self.propagator.kernel.packing.len() * LANES;
+    /// Where direction `d`'s shape of `kind` at sample `k` is stored: the start of its lane
+    /// block ([`Self::stored_entries`] times [`LANES`] numbers, entry-major) and its lane; the
+    /// entry in slot `s` ([`Self::slot`]) is at `start + s * LANES + lane`.
+    pub fn shape_lanes(&self, kind: ShapeKind, d: usize, k: usize) -> (usize, usize) {
+        let block = self.stored_entries(kind) * LANES;
         ((d / LANES * self.sample_count() + k) * block, d % LANES)
+    }
+
+    /// Entries stored per shape of `kind`: the external pattern's, or every packed entry.
+    pub fn stored_entries(&self, kind: ShapeKind) -> usize {
+        match kind {
+            ShapeKind::External => self.propagator.kernel.pattern.len(),
+            ShapeKind::Internal => self.propagator.kernel.packing.len(),
+        }
+    }
+
+    /// The slot of packed entry `e` in a stored shape of `kind` ([`ABSENT`] for a structural
+    /// zero of the external pattern, which is not stored).
+    pub fn slot(&self, kind: ShapeKind, e: usize) -> usize {
+        match kind {
+            ShapeKind::External => self.propagator.kernel.pattern.slots[e],
+            ShapeKind::Internal => e,
+        }
+    }
+
+    /// The [`Self::slot`] of each packed entry in `packed` (plain loops here and below: the
+    /// size-optimised package kept a copy of the iterator adapters per use).
+    fn slots_of(&self, kind: ShapeKind, packed: &[usize]) -> Vec<usize> {
+        let mut slots = packed.to_vec();
+        for e in &mut slots {
+            *e = self.slot(kind, *e);
+        }
+        slots
+    }
+
+    /// For each entry of a full column-major `n x n` matrix, its slot in a stored shape of
+    /// `kind` ([`ABSENT`]: a zero).
+    fn full_slots(&self, kind: ShapeKind) -> Vec<usize> {
+        self.slots_of(kind, &self.propagator.kernel.packing.full_to_packed)
+    }
+
+    /// `f` of the non-zero products of `l` with the slots of a stored shape of `kind` (see
+    /// [`super::lanes::Packing::nonzero_products_into`]).
+    fn with_products_of<T>(&self, kind: ShapeKind, l: &Vector, f: impl FnOnce(&[(usize, f64)]) -> T) -> T {
+        let np = self.propagator.kernel.packing.len();
+        with_product_scratch(np, |out| self.products_into(kind, l.as_slice(), out), f)
+    }
+
+    /// The products of [`Self::with_products_of`] into `out` (at least `np` long); returns how
+    /// many.
+    fn products_into(&self, kind: ShapeKind, l: &[f64], out: &mut [(usize, f64)]) -> usize {
+        let kernel = &self.propagator.kernel;
+        match kind {
+            ShapeKind::External => kernel.pattern.nonzero_products_into(out, l),
+            ShapeKind::Internal => kernel.packing.nonzero_products_into(out, l),
+        }
     }
 
     fn storage(&self, kind: ShapeKind) -> &[f64] {
@@ -475,7 +534,7 @@ impl ReachTube {
         }
     }
 
-    /// The lane blocks of sample `k` (`[np][LANES]`, see [`ReachTube`]), one per batch of
+    /// The lane blocks of sample `k` (`[stored entry][LANES]`, see [`ReachTube`]), one per batch of
     /// [`LANES`] directions, in order, with how many of the block's lanes are directions (the
     /// others repeat the last one).
     pub fn lane_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = (&[f64], usize)> + '_ {
@@ -485,7 +544,7 @@ impl ReachTube {
 
     /// The external shapes' lane blocks of sample `k`, for the kernels' per-sample passes.
     pub fn external_sample_blocks(&self, k: usize) -> SampleBlocks<'_> {
-        let block = self.propagator.kernel.packing.len() * LANES;
+        let block = self.stored_entries(ShapeKind::External) * LANES;
         SampleBlocks {
             storage: &self.external,
             first: k * block,
@@ -496,7 +555,7 @@ impl ReachTube {
 
     /// The lane blocks of sample `k`, one per batch of [`LANES`] directions, in order.
     fn sample_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = &[f64]> + '_ {
-        let block = self.propagator.kernel.packing.len() * LANES;
+        let block = self.stored_entries(kind) * LANES;
         let storage = self.storage(kind);
         (0..self.direction_count.div_ceil(LANES)).map(move |b| {
             let start = (b * self.sample_count() + k) * block;
@@ -506,9 +565,16 @@ impl ReachTube {
 
     /// The packed shape of direction `d` at sample `k` (a copy: the storage interleaves lanes).
     pub fn packed_shape(&self, kind: ShapeKind, d: usize, k: usize) -> Vec<f64> {
-        let (start, lane) = self.shape_lanes(d, k);
+        let (start, lane) = self.shape_lanes(kind, d, k);
         let storage = self.storage(kind);
-        (0..self.propagator.kernel.packing.len()).map(|e| storage[start + e * LANES + lane]).collect()
+        let mut shape = vec![0.0; self.propagator.kernel.packing.len()];
+        for (e, x) in shape.iter_mut().enumerate() {
+            let s = self.slot(kind, e);
+            if s != ABSENT {
+                *x = storage[start + s * LANES + lane];
+            }
+        }
+        shape
     }
 
     /// The shapes of `kind` as full column-major `n x n` matrices (the layout of
@@ -527,8 +593,8 @@ impl ReachTube {
             return;
         }
         let (nn, samples, max_samples) = (self.n * self.n, self.sample_count(), max_samples.max(1));
-        let block = self.propagator.kernel.packing.len() * LANES;
-        let positions = &self.propagator.kernel.packing.full_to_packed;
+        let block = self.stored_entries(kind) * LANES;
+        let positions = self.full_slots(kind);
         let mut runs = vec![0.0; LANES * max_samples * nn];
         for b in 0..self.direction_count.div_ceil(LANES) {
             let lanes = (self.direction_count - b * LANES).min(LANES);
@@ -538,8 +604,8 @@ impl ReachTube {
                     let values = &storage[(b * samples + k) * block..][..block];
                     for t in 0..lanes {
                         let shape = &mut runs[(t * max_samples + j) * nn..][..nn];
-                        for (o, &e) in shape.iter_mut().zip(positions) {
-                            *o = values[e * LANES + t];
+                        for (o, &s) in shape.iter_mut().zip(&positions) {
+                            *o = if s == ABSENT { 0.0 } else { values[s * LANES + t] };
                         }
                     }
                 }
@@ -557,21 +623,21 @@ impl ReachTube {
             return Vec::new();
         }
         let (nn, samples) = (self.n * self.n, self.sample_count());
-        let positions = &self.propagator.kernel.packing.full_to_packed;
+        let positions = self.full_slots(kind);
         let mut out = Vec::with_capacity(self.direction_count * samples * nn);
         // A batch at a time into a buffer, block by block (every block read once), then its
         // directions appended in order: the output is never zeroed first.
         let mut batch = vec![0.0; LANES * samples * nn];
         let storage = self.storage(kind);
-        let block_len = self.propagator.kernel.packing.len() * LANES;
+        let block_len = self.stored_entries(kind) * LANES;
         for b in 0..self.direction_count.div_ceil(LANES) {
             let lanes = (self.direction_count - b * LANES).min(LANES);
             for k in 0..samples {
                 let block = &storage[(b * samples + k) * block_len..][..block_len];
                 for t in 0..lanes {
                     let shape = &mut batch[(t * samples + k) * nn..][..nn];
-                    for (o, &e) in shape.iter_mut().zip(positions) {
-                        *o = block[e * LANES + t];
+                    for (o, &s) in shape.iter_mut().zip(&positions) {
+                        *o = if s == ABSENT { 0.0 } else { block[s * LANES + t] };
                     }
                 }
             }
@@ -603,10 +669,10 @@ impl ReachTube {
     /// `l' X l` for the shape of direction `d` at sample `k` (no copy; the bits of
     /// [`super::lanes::packed_quad_form`] on the packed shape).
     fn quad_form(&self, kind: ShapeKind, d: usize, k: usize, l: &Vector) -> f64 {
-        let (start, lane) = self.shape_lanes(d, k);
+        let (start, lane) = self.shape_lanes(kind, d, k);
         let storage = self.storage(kind);
-        with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
-            products.iter().map(|&(e, p)| storage[start + e * LANES + lane] * p).sum()
+        self.with_products_of(kind, l, |products| {
+            products.iter().map(|&(s, p)| storage[start + s * LANES + lane] * p).sum()
         })
     }
 
@@ -618,7 +684,7 @@ impl ReachTube {
     /// The quadratic forms `l' X_d l` of every direction `d` at sample `k`, in order, `LANES`
     /// shapes at a time (the products of `l` formed once).
     fn quad_forms(&self, kind: ShapeKind, k: usize, l: &Vector) -> Vec<f64> {
-        with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
+        self.with_products_of(kind, l, |products| {
             let mut forms = Vec::with_capacity(self.direction_count.div_ceil(LANES) * LANES);
             for block in self.sample_blocks(kind, k) {
                 forms.extend_from_slice(&block_sparse_forms(block, products));
@@ -654,21 +720,25 @@ impl ReachTube {
 
     /// Entry `(i, i)` of the external shape of direction `d` at sample `k`.
     pub fn external_variance(&self, d: usize, k: usize, i: usize) -> f64 {
-        let (start, lane) = self.shape_lanes(d, k);
-        self.external[start + self.propagator.kernel.packing.diagonal[i] * LANES + lane]
+        let (start, lane) = self.shape_lanes(ShapeKind::External, d, k);
+        match self.slot(ShapeKind::External, self.propagator.kernel.packing.diagonal[i]) {
+            ABSENT => 0.0,
+            s => self.external[start + s * LANES + lane],
+        }
     }
 
     /// Every external shape's diagonal, `[direction][sample][i]`: [`Self::external_variance`]
     /// for all `(d, k, i)`, read in storage order.
     pub fn external_diagonals(&self) -> Vec<f64> {
         let (n, samples) = (self.n, self.sample_count());
-        let diagonal = &self.propagator.kernel.packing.diagonal;
         let mut out = vec![0.0; self.direction_count * samples * n];
+        let slots = self.diagonal_slots();
         for k in 0..samples {
             for (b, block) in self.sample_blocks(ShapeKind::External, k).enumerate() {
                 let lanes = (self.direction_count - b * LANES).min(LANES);
-                for (i, &e) in diagonal.iter().enumerate() {
-                    let values = &block[e * LANES..e * LANES + lanes];
+                // A structural zero on the diagonal stays 0 in `out`.
+                for (i, &s) in slots.iter().enumerate().filter(|(_, &s)| s != ABSENT) {
+                    let values = &block[s * LANES..s * LANES + lanes];
                     for (t, &v) in values.iter().enumerate() {
                         out[((b * LANES + t) * samples + k) * n + i] = v;
                     }
@@ -676,6 +746,12 @@ impl ReachTube {
             }
         }
         out
+    }
+
+    /// The slots of the diagonal entries in a stored external shape, in row order ([`ABSENT`]
+    /// for a structural zero), for [`reachguard_kernels::lanes`]' per-sample passes.
+    pub fn diagonal_slots(&self) -> Vec<usize> {
+        self.slots_of(ShapeKind::External, &self.propagator.kernel.packing.diagonal)
     }
 
     /// The good-curve direction `l_k` of direction `d` (unit).
@@ -709,7 +785,7 @@ impl ReachTube {
     /// [`ReachTube::external_support`] and the direction index of the external attaining it
     /// (the first of equals).
     pub fn least_external_support(&self, l: &Vector, k: usize) -> (f64, usize) {
-        let (least, d) = with_nonzero_products(&self.propagator.kernel.packing, l.as_slice(), |products| {
+        let (least, d) = self.with_products_of(ShapeKind::External, l, |products| {
             let mut best = (f64::INFINITY, 0);
             for (b, block) in self.sample_blocks(ShapeKind::External, k).enumerate() {
                 let forms = block_sparse_forms(block, products);
@@ -741,9 +817,8 @@ impl ReachTube {
     /// [`Self::position_externals_in`] at every sample.
     pub fn position_layout(&self, axes: &[usize]) -> PositionLayout {
         let block = Packing::new(axes.len());
-        let packing = &self.propagator.kernel.packing;
-        let at =
-            block.entries.iter().map(|&(i, j)| packing.full_to_packed[axes[j] * self.n + axes[i]]).collect();
+        let full_slots = self.full_slots(ShapeKind::External);
+        let at = block.entries.iter().map(|&(i, j)| full_slots[axes[j] * self.n + axes[i]]).collect();
         PositionLayout { packing: Arc::new(block), at }
     }
 
@@ -943,10 +1018,25 @@ mod tests {
         k.pattern = SymmetricPattern::dense(&k.packing);
         k.sandwich = Sandwich::compile(&k.phi_rows, &k.pattern, &k.packing);
         k.outer_active = dense.propagator.outer_parts.iter().map(|w| k.pattern.gather(w)).collect();
-        dense.external.fill(f64::NAN);
+        // The dense kernel stores every packed entry; the pattern's tube only its 23.
+        let samples = tube.sample_count();
+        dense.external = vec![f64::NAN; shape_storage_len(k.packing.len(), tube.direction_count, samples)];
+        assert!(dense.external.len() > tube.external.len());
         let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
         assert!(propagate_all(&mut dense, &a.problem, &unit, false, Run { threads: 1, isa: Isa::Baseline }));
-        assert!(dense.external.iter().zip(&tube.external).all(|(d, t)| d.to_bits() == t.to_bits()));
+        let bits = |t: &ReachTube, d, k| -> Vec<u64> {
+            t.packed_shape(ShapeKind::External, d, k).iter().map(|v| v.to_bits()).collect()
+        };
+        for d in 0..tube.direction_count {
+            for k in 0..samples {
+                assert_eq!(bits(&dense, d, k), bits(&tube, d, k), "direction {d} sample {k}");
+            }
+        }
+        // The entries off the pattern are exact zeros in the dense kernel too.
+        let slots = &tube.propagator.kernel.pattern.slots;
+        let off: Vec<usize> = (0..slots.len()).filter(|&e| slots[e] == ABSENT).collect();
+        assert_eq!(off.len(), 55 - 23);
+        assert!(off.iter().all(|&e| dense.packed_shape(ShapeKind::External, 7, 20)[e].to_bits() == 0));
     }
 
     #[test]
@@ -999,10 +1089,10 @@ mod tests {
             assert_eq!(bits(&runs), bits(&expected));
         }
         // The padding lanes of the last batch repeat its last direction.
-        let (start, lane) = tube.shape_lanes(count - 1, 4);
+        let (start, lane) = tube.shape_lanes(ShapeKind::External, count - 1, 4);
         for t in lane + 1..LANES {
-            for e in 0..packing.len() {
-                assert_eq!(tube.external[start + e * LANES + t], tube.external[start + e * LANES + lane]);
+            for s in 0..tube.stored_entries(ShapeKind::External) {
+                assert_eq!(tube.external[start + s * LANES + t], tube.external[start + s * LANES + lane]);
             }
         }
         let diagonals = tube.external_diagonals();

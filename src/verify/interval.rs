@@ -184,14 +184,14 @@ fn tail(x: f64, order: usize) -> f64 {
 
 /// Per sample and state, the least of the externals' variances `max(X_d,ii, 0)` over the
 /// directions, flat `[sample][state]` (`+inf` for a tube without directions). Read from each
-/// sample's lane blocks, a diagonal entry's lanes at a time (a quadrotor tube's shapes are
-/// 2.6 MB, their diagonals a twentieth of that).
+/// sample's lane blocks, a diagonal entry's lanes at a time (a quadrotor tube's external shapes
+/// are 1.2 MB, their diagonals 10 of each shape's 23 stored entries).
 fn least_variances(tube: &ReachTube) -> Vec<f64> {
     let n = tube.n;
-    let diagonal = &tube.propagator.kernel.packing.diagonal;
+    let diagonal = tube.diagonal_slots();
     let mut least = vec![f64::INFINITY; tube.sample_count() * n];
     for (k, out) in least.chunks_exact_mut(n.max(1)).enumerate() {
-        least_clamped_diagonal(tube.external_sample_blocks(k), diagonal, out);
+        least_clamped_diagonal(tube.external_sample_blocks(k), &diagonal, out);
     }
     least
 }
@@ -217,11 +217,11 @@ fn state_scale(tube: &ReachTube, least_variances: &[f64]) -> Vector {
 /// Per sample `k`, `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + min_d sqrt(tr(D^{-1} X_d D^{-1}))`,
 /// from the externals' variances `max(X_d,ii, 0)`.
 fn scaled_radii(tube: &ReachTube, scale: &Vector) -> Vec<f64> {
-    let diagonal = &tube.propagator.kernel.packing.diagonal;
+    let diagonal = tube.diagonal_slots();
     (0..tube.sample_count())
         .map(|k| {
             let spread =
-                least_scaled_diagonal_root(tube.external_sample_blocks(k), diagonal, scale.as_slice());
+                least_scaled_diagonal_root(tube.external_sample_blocks(k), &diagonal, scale.as_slice());
             let spread = if spread.is_finite() { spread } else { 0.0 };
             tube.centers[k].component_div(scale).norm() + spread
         })
