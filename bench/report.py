@@ -5,7 +5,8 @@
 DIR holds what the run measured: machine.json, probe.json (bench/probe.mjs, the host's speed at
 the start and end of the run), native.json (examples/bench_suite.rs),
 wasm-fixed.json (bench/node-bench.mjs), wasm-scaling.jsonl (bench/wasm-point.mjs, one line per
-scenario), page.json (bench/page-bench.mjs), peers-et.json and peers-cvxpy.json (python/peers/).
+scenario), page.json (bench/page-bench.mjs), counts.json (bench/count.mjs: instructions per
+call under cachegrind), peers-et.json and peers-cvxpy.json (python/peers/).
 A missing file becomes "not measured" in the report, never a made-up number.
 """
 
@@ -70,6 +71,28 @@ def probe_section(probes) -> list[str]:
         f"Host speed probe (`bench/probe.mjs`, {probes[0]['multiplyAdds'] / 1e6:.2f} M multiply-adds "
         f"in plain JS, not the engine): {times}. The host of this VM has at times run the same "
         "code at half its usual speed for hours: compare the probe before comparing two runs' figures.",
+    ]
+
+
+def counts_section(counts) -> list[str]:
+    if not counts:
+        return ["Instruction counts: not measured."]
+    if not counts.get("counts"):
+        return ["Instruction counts: none (valgrind is not installed)."]
+    rows = [f"| {c['label']} | {c['instructionsPerCall'] / 1e6:,.1f} M | {c['calls']} |" for c in counts["counts"]]
+    return [
+        f"Instructions per call on the quadrotor scenario, counted by cachegrind ({counts['tool']}; "
+        "`bench/count.mjs`: the count of one call subtracted from that of one plus the calls stated). "
+        "Unlike the timings they repeat whatever the host is doing (natively to the instruction for "
+        "the same build; in wasm to about 0.3% for one call counted, less for more), so they compare "
+        "two runs' builds where the timings may only compare their hosts. "
+        "Natively `examples/call_loop.rs` on one thread (`reach`: the tubes with their internal "
+        "approximations); in wasm the package under Node with TurboFan alone (`--no-liftoff "
+        "--predictable --single-threaded`; `reach` with `tubes: false` includes its summary).",
+        "",
+        "| what | instructions per call | calls counted |",
+        "|---|---|---|",
+        *rows,
     ]
 
 
@@ -369,7 +392,7 @@ def main() -> None:
     args = parser.parse_args()
     d = args.directory
     machine, native, wasm = load(d, "machine.json"), load(d, "native.json"), load(d, "wasm-fixed.json")
-    probes = load(d, "probe.json")
+    probes, counts = load(d, "probe.json"), load(d, "counts.json")
     wasm_points, page = load(d, "wasm-scaling.jsonl"), load(d, "page.json")
     et, cv = load(d, "peers-et.json"), load(d, "peers-cvxpy.json")
     link_prefix = os.path.relpath(args.plots, args.md.parent) + "/"
@@ -385,6 +408,8 @@ def main() -> None:
         "## The targets of issues 2-5 (quadrotor scenario)",
         "",
         *targets_section(native, wasm, page, machine),
+        "",
+        *counts_section(counts),
         "",
         "## Peers on identical problems",
         "",

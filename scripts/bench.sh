@@ -2,10 +2,11 @@
 # Regenerates BENCHMARKS.md and bench/plots/ from one run on this machine (issue 7): the native
 # suite (examples/bench_suite.rs: the quadrotor targets and the scaling sweeps on random
 # systems), the same in wasm under Node (bench/node-bench.mjs, bench/wasm-point.mjs per
-# scenario), the page in Chromium (bench/page-bench.mjs), the peers on identical problems
-# (python/peers/), then bench/report.py writes the report and the plots.
+# scenario), instruction counts (bench/count.mjs), the page in Chromium (bench/page-bench.mjs),
+# the peers on identical problems (python/peers/), then bench/report.py writes the report and
+# the plots.
 #   bash scripts/bench.sh            full run (about 18-26 minutes here)
-#   bash scripts/bench.sh --quick    tiny sizes, one run each (about a minute): writes the report
+#   bash scripts/bench.sh --quick    tiny sizes, one run each (about 80 s): writes the report
 #                                    into target/bench-quick/ and leaves BENCHMARKS.md alone; the
 #                                    test command runs it so the scripts cannot rot
 # Best run on an idle machine: timings share the cores with anything else running. The host's
@@ -34,7 +35,7 @@ rm -rf "$out"
 mkdir -p "$out"
 
 echo "== bench: build (native suite, CLI, npm package, bench venv)"
-cargo build --release --bin reachguard --example bench_suite
+cargo build --release --bin reachguard --example bench_suite --example call_loop
 # The full run measures a fresh package; the quick one reuses the test command's build.
 if [[ -z "$quick" || ! -f pkg/reachguard_bg.wasm ]]; then bash scripts/build-package.sh; fi
 bash scripts/python-env.sh .venv-bench python/requirements-bench.txt
@@ -47,6 +48,9 @@ target/release/examples/bench_suite --out "$out" $quick
 echo "== bench: wasm in Node"
 node bench/node-bench.mjs $quick --json "$out/wasm-fixed.json"
 node bench/wasm-sweep.mjs "$out" "$point_runs"
+
+echo "== bench: instruction counts (cachegrind)"
+node bench/count.mjs "$out/counts.json" $quick
 
 echo "== bench: the page in Chromium"
 node bench/page-bench.mjs "$page_runs" --json "$out/page.json"
