@@ -17,6 +17,7 @@ use crate::error::{Error, ErrorCode, Result};
 use crate::reach::lanes::LANES;
 use crate::reach::projection::MAX_OUTLINE_POINTS;
 use crate::reach::tube::ShapeKind;
+use crate::reach::ReachTube;
 use crate::reach::{outline_of_shapes, outline_rays, Shape2};
 use reachguard_kernels::pattern::ABSENT;
 
@@ -40,41 +41,30 @@ pub struct TubeArrays<'a> {
 }
 
 /// How the shapes of [`TubeArrays`] are stored.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub enum ShapeLayout<'a> {
     /// Full column-major `n x n` matrices, `[direction][sample][n * n]`, both kinds (a result's
     /// arrays, [`crate::report::LAYOUT`]).
     Full,
-    /// A [`crate::reach::ReachTube`]'s storage (see there): lane-interleaved in batches of
+    /// The storage of this tube (see [`ReachTube`]): lane-interleaved in batches of
     /// [`crate::reach::lanes::LANES`] directions, the internal shapes packed, the external ones
     /// on their pattern's entries alone.
-    Lanes {
-        /// Per packed entry, its slot in a stored external shape ([`ABSENT`]: a zero).
-        external_slots: &'a [usize],
-    },
+    Lanes(&'a ReachTube),
 }
 
 impl TubeArrays<'_> {
     /// Numbers per shape of `kind`.
     fn shape_len(&self, kind: ShapeKind) -> usize {
-        let n = self.state_dim;
-        match (self.layout, kind) {
-            (ShapeLayout::Lanes { external_slots }, ShapeKind::External) => {
-                let mut stored = 0;
-                for &s in external_slots {
-                    stored += usize::from(s != ABSENT);
-                }
-                stored
-            }
-            (ShapeLayout::Lanes { .. }, ShapeKind::Internal) => n * (n + 1) / 2,
-            (ShapeLayout::Full, _) => n * n,
+        match self.layout {
+            ShapeLayout::Lanes(tube) => tube.stored_entries(kind),
+            ShapeLayout::Full => self.state_dim * self.state_dim,
         }
     }
 
     /// How many numbers the shapes of `kind` take for `samples` samples.
     fn storage_len(&self, kind: ShapeKind, samples: usize) -> usize {
         let directions = match self.layout {
-            ShapeLayout::Lanes { .. } => self.direction_count.div_ceil(LANES) * LANES,
+            ShapeLayout::Lanes(_) => self.direction_count.div_ceil(LANES) * LANES,
             ShapeLayout::Full => self.direction_count,
         };
         directions * samples * self.shape_len(kind)
@@ -84,7 +74,7 @@ impl TubeArrays<'_> {
     /// `len` numbers ([`Self::shape_len`]).
     fn index(&self, len: usize, samples: usize, dir: usize, k: usize, position: usize) -> usize {
         match self.layout {
-            ShapeLayout::Lanes { .. } => ((dir / LANES * samples + k) * len + position) * LANES + dir % LANES,
+            ShapeLayout::Lanes(_) => ((dir / LANES * samples + k) * len + position) * LANES + dir % LANES,
             ShapeLayout::Full => (dir * samples + k) * len + position,
         }
     }
@@ -92,18 +82,9 @@ impl TubeArrays<'_> {
     /// Where entry `(i, j)` of a shape of `kind` stands among its numbers, at `j n + i`
     /// ([`ABSENT`] for an entry not stored, a zero).
     fn entry_positions(&self, kind: ShapeKind) -> Vec<usize> {
-        let n = self.state_dim;
         match self.layout {
-            ShapeLayout::Lanes { external_slots } => {
-                let mut positions = crate::reach::lanes::Packing::new(n).full_to_packed;
-                if kind == ShapeKind::External {
-                    for p in &mut positions {
-                        *p = external_slots[*p];
-                    }
-                }
-                positions
-            }
-            ShapeLayout::Full => (0..n * n).collect(),
+            ShapeLayout::Lanes(tube) => tube.full_slots(kind),
+            ShapeLayout::Full => (0..self.state_dim * self.state_dim).collect(),
         }
     }
 }
@@ -153,7 +134,7 @@ pub struct AircraftDrawing {
 /// Projects the tubes of `aircraft` (as computed, no copy of their shapes) onto `options.axes`.
 pub fn draw_tubes(
     aircraft: &[crate::scenario::PreparedAircraft],
-    tubes: &[crate::reach::ReachTube],
+    tubes: &[ReachTube],
     times: &[f64],
     options: &DrawingOptions,
 ) -> Result<Vec<AircraftDrawing>> {
@@ -170,7 +151,7 @@ pub fn draw_tubes(
             centers: c,
             external: &t.external,
             internal: &t.internal,
-            layout: ShapeLayout::Lanes { external_slots: &t.propagator.kernel.pattern.slots },
+            layout: ShapeLayout::Lanes(t),
         })
         .collect();
     // The engine's shapes are finite (`compute_tube` refuses a tube that is not), so only the

@@ -506,7 +506,7 @@ impl ReachTube {
 
     /// For each entry of a full column-major `n x n` matrix, its slot in a stored shape of
     /// `kind` ([`ABSENT`]: a zero).
-    fn full_slots(&self, kind: ShapeKind) -> Vec<usize> {
+    pub fn full_slots(&self, kind: ShapeKind) -> Vec<usize> {
         self.slots_of(kind, &self.propagator.kernel.packing.full_to_packed)
     }
 
