@@ -189,13 +189,13 @@ pub fn search_unit_direction(
     shrink: f64,
 ) -> (Vector, f64) {
     let (mut best, mut best_value) = (start, start_value);
+    if steps.dim != best.len() || steps.dim == 0 {
+        return (best, best_value);
+    }
     let mut radius = 0.3;
     // One buffer for every trial: the verifier runs this search at each sample it cannot prove
     // at once, and `f` itself is cheap.
     let mut trial = Vector::zeros(best.len());
-    if steps.dim != best.len() || steps.dim == 0 {
-        return (best, best_value);
-    }
     for step in steps.normals.chunks_exact(steps.dim) {
         for ((t, b), z) in trial.iter_mut().zip(best.iter()).zip(step) {
             *t = b + z * radius;
