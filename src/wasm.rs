@@ -344,15 +344,16 @@ fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     Ok(js)
 }
 
-/// Test hook: panics inside the module, so tests can show that the module stays usable after a
-/// trap. Not part of the API.
+/// Test hook: traps inside the module, so tests can show that the module stays usable after a
+/// trap (issue 4: were a panic ever to reach JS). It ends as an aborting panic does (the package
+/// is built with `panic = "abort"`): memory taken from the allocator, as a panic's message
+/// would be, and never given back, then `unreachable`; no `panic!` in the library. Not part of
+/// the API.
 #[doc(hidden)]
-#[wasm_bindgen(js_name = "__panicForTests")]
-pub fn panic_for_tests() {
-    #[allow(clippy::panic)]
-    {
-        panic!("deliberate panic for the robustness test");
-    }
+#[wasm_bindgen(js_name = "__trapForTests")]
+pub fn trap_for_tests() {
+    std::mem::forget(std::hint::black_box(vec![0_u8; 64]));
+    core::arch::wasm32::unreachable()
 }
 
 /// `project`'s options as they come from JS.

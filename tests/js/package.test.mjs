@@ -282,10 +282,10 @@ test("certify gives reach's certificate from outer tubes alone, and the same err
 });
 
 test("after a trap inside the module, the next call still works", async () => {
-  const { reach, __panicForTests } = await load();
+  const { reach, __trapForTests } = await load();
   const before = reach(scenarioText("fixedwing-pair"));
   for (let i = 0; i < 20; i++) {
-    assert.throws(() => __panicForTests(), WebAssembly.RuntimeError);
+    assert.throws(() => __trapForTests(), WebAssembly.RuntimeError);
   }
   const afterwards = reach(scenarioText("fixedwing-pair"));
   assert.equal(worstRelative(afterwards.aircraft[0].external, before.aircraft[0].external, "after trap"), 0);
