@@ -141,7 +141,7 @@ impl StageProblem {
         let (program, q_first, shape) = self.program();
         let solution = program.solve()?;
         let q = Vector::from_column_slice(&solution.x[q_first..q_first + m]);
-        let shape_root = Mat::from_column_slice(m, m, &shape.value(&solution.x));
+        let shape_root = shape.value(&solution.x)?;
         Ok(self.outcome(solution.status, solution.iterations, q, shape_root))
     }
 
