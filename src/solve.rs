@@ -21,15 +21,17 @@ use serde::Serialize;
 use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
 use crate::reach::parallel::{join, map_on_threads, thread_limit};
-use crate::reach::{compute_outer_tube_reusing, compute_tubes_reusing, ReachTube, TubeJob};
+use crate::reach::{
+    compute_outer_tube, compute_outer_tube_reusing, compute_tubes_reusing, ReachTube, TubeJob,
+};
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::data::QuadratureCache;
 use crate::synth::encounter::{find_encounter, Encounter};
 use crate::synth::stage::MarginRow;
 use crate::synth::two_stage::{
-    part_one, part_one_row, part_two, part_two_row, part_two_support, with_new_control_set,
-    yielding_support_bound, Constraint,
+    part_one, part_two, part_two_row, part_two_support, with_new_control_set, yielding_support, Constraint,
+    YieldingSupport,
 };
 use crate::synth::{SolveStatus, StageOutcome, StageProblem, SupportData};
 use crate::verify::{certify_pair, Hint, PairCertificate, WorldTube};
@@ -251,6 +253,8 @@ struct Planner<'a> {
     method: SynthesisMethod,
     constraints: Vec<Constraint>,
     part_one_rows: Vec<MarginRow>,
+    /// B's support data along each constraint, for its rows and its final support's bound.
+    yielding_supports: Vec<YieldingSupport>,
     part_two_supports: Vec<SupportData>,
     /// The quadratures of the yielding aircraft's support data (Part I rows).
     yielding_quadratures: QuadratureCache,
@@ -279,8 +283,6 @@ struct Synthesis {
     part_one: StageOutcome,
     part_two: StageOutcome,
     finals: Option<Vec<PreparedAircraft>>,
-    /// Part I (and so B's final set) is the previous round's.
-    part_one_repeated: bool,
 }
 
 impl<'a> Planner<'a> {
@@ -292,6 +294,7 @@ impl<'a> Planner<'a> {
             method: prepared.scenario.synthesis.method,
             constraints: Vec::new(),
             part_one_rows: Vec::new(),
+            yielding_supports: Vec::new(),
             part_two_supports: Vec::new(),
             yielding_quadratures: QuadratureCache::default(),
             other_quadratures: QuadratureCache::default(),
@@ -308,12 +311,14 @@ impl<'a> Planner<'a> {
     fn add(&mut self, c: Constraint) -> Result<()> {
         let (prepared, tubes, encounter) = (self.prepared, self.tubes, self.encounter);
         let (yielding, other) = (&mut self.yielding_quadratures, &mut self.other_quadratures);
-        let (row, support) = join(
-            || part_one_row(prepared, tubes, encounter, &c, yielding),
+        let (b_support, a_support) = join(
+            || yielding_support(prepared, encounter, &c, yielding),
             || part_two_support(prepared, encounter, &c, other),
         );
-        self.part_one_rows.push(row?);
-        self.part_two_supports.push(support?);
+        let b_support = b_support?;
+        self.part_one_rows.push(b_support.part_one_row(prepared, tubes, encounter, &c)?);
+        self.yielding_supports.push(b_support);
+        self.part_two_supports.push(a_support?);
         self.constraints.push(c);
         Ok(())
     }
@@ -376,6 +381,18 @@ impl<'a> Planner<'a> {
     }
 
     fn synthesise(&mut self, k: f64) -> Result<Synthesis> {
+        Ok(self.synthesise_beside(k, &mut |_, _| None)?.0)
+    }
+
+    /// [`Self::synthesise`], and `beside(b_final, part_one_repeated)` once Part I is solved:
+    /// natively on another thread while Part II is solved (B's final set is known by then), in
+    /// wasm, or on one thread, after Part II and only if it is solved. (A `dyn` closure: one
+    /// copy of this function in the wasm module.)
+    fn synthesise_beside(
+        &mut self,
+        k: f64,
+        beside: &mut (dyn FnMut(&PreparedAircraft, bool) -> Option<Result<ReachTube>> + Send),
+    ) -> Result<(Synthesis, Option<Result<ReachTube>>)> {
         let (prepared, encounter) = (self.prepared, self.encounter);
         let (b, a) = (&prepared.aircraft[encounter.yielding], &prepared.aircraft[encounter.other]);
         let rows = self.part_one_rows.len();
@@ -389,21 +406,11 @@ impl<'a> Planner<'a> {
                 if !outcome.status.is_solved() {
                     let records = vec![part_one_record(b, first, &outcome)];
                     let part_two = not_run(a);
-                    return Ok(Synthesis {
-                        records,
-                        part_one: outcome,
-                        part_two,
-                        finals: None,
-                        part_one_repeated,
-                    });
+                    let synthesis = Synthesis { records, part_one: outcome, part_two, finals: None };
+                    return Ok((synthesis, None));
                 }
                 let b_final = with_new_control_set(b, &outcome)?;
-                // Each bounds B's new support step by step along its constraint: independent work.
-                let b_bounds = map_on_threads(self.constraints.iter().collect(), thread_limit(), |c| {
-                    yielding_support_bound(prepared, &b_final, c)
-                })
-                .into_iter()
-                .collect::<Result<Vec<_>>>()?;
+                let b_bounds = self.yielding_supports.iter().map(|s| s.final_bound(&outcome)).collect();
                 PartOneMemo { k, rows, problem: first, outcome, b_final, b_bounds }
             }
         };
@@ -411,7 +418,14 @@ impl<'a> Planner<'a> {
             .map(|((c, support), &b_upper)| part_two_row(prepared, encounter, c, support.clone(), b_upper))
             .collect();
         let second = part_two(self.method, rows);
-        let part_two_outcome = second.solve()?;
+        let (part_two_outcome, beside) = if thread_limit() > 1 {
+            join(|| second.solve(), || beside(&memo.b_final, part_one_repeated))
+        } else {
+            let outcome = second.solve();
+            let solved = outcome.as_ref().is_ok_and(|o| o.status.is_solved());
+            (outcome, if solved { beside(&memo.b_final, part_one_repeated) } else { None })
+        };
+        let part_two_outcome = part_two_outcome?;
         let records = vec![
             part_one_record(b, memo.problem.clone(), &memo.outcome),
             StageRecord {
@@ -431,7 +445,7 @@ impl<'a> Planner<'a> {
         };
         let part_one = memo.outcome.clone();
         self.part_one_memo = Some(memo);
-        Ok(Synthesis { records, part_one, part_two: part_two_outcome, finals, part_one_repeated })
+        Ok((Synthesis { records, part_one, part_two: part_two_outcome, finals }, beside))
     }
 }
 
@@ -494,35 +508,44 @@ struct Round {
     rounds: usize,
 }
 
-/// Runs the rounds of one attempt at `k`: synthesise, verify, add the failures, repeat. The
-/// first round's tubes are computed in the memory of the `spare` ones.
+/// Runs the rounds of one attempt at `k`: synthesise, verify, add the failures, repeat. Each
+/// round's tubes are computed in the memory of the last round's (the first round's in that of
+/// the `spare` ones), B's while Part II is solved.
 fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Result<Round> {
     let prepared = planner.prepared;
     let separation = prepared.scenario.separation;
+    let (yielding, other) = (planner.encounter.yielding, planner.encounter.other);
     let mut rounds = 0;
     let mut previous_tubes: Option<Vec<ReachTube>> = None;
     loop {
         rounds += 1;
-        let synthesis = planner.synthesise(k)?;
+        let mut old: Vec<Option<ReachTube>> = previous_tubes
+            .take()
+            .unwrap_or_else(|| std::mem::take(&mut spare))
+            .into_iter()
+            .map(Some)
+            .collect();
+        let mut old_tube = |i: usize| old.get_mut(i).and_then(Option::take);
+        let (old_b, old_a) = (old_tube(yielding), old_tube(other));
+        // A repeated Part I is the previous round's, and so is B's final set and its tube.
+        let mut old_b = Some(old_b);
+        let (synthesis, b_tube) =
+            planner.synthesise_beside(k, &mut |b_final, repeated| match old_b.take()? {
+                Some(tube) if repeated => Some(Ok(tube)),
+                old_b => Some(outer_tube_in(prepared, b_final, old_b)),
+            })?;
         let Some(finals) = &synthesis.finals else {
             return Ok(Round { synthesis, certificate: None, tubes: None, rounds });
         };
-        // Natively, each round's tubes are computed in the memory of the last ones.
-        let tubes = match previous_tubes.take() {
-            // B's final set is the previous round's, and so is its tube.
-            Some(mut tubes) if synthesis.part_one_repeated => {
-                let other = planner.encounter.other;
-                let (old, a) = (tubes.remove(other), &finals[other]);
-                tubes.insert(
-                    other,
-                    compute_outer_tube_reusing(&a.problem, &prepared.grid, &a.directions, old)?,
-                );
-                tubes
-            }
-            previous => {
-                tubes_of(prepared, finals, false, previous.unwrap_or_else(|| std::mem::take(&mut spare)))?
-            }
+        let b_tube = match b_tube {
+            Some(tube) => tube?,
+            None => outer_tube_in(prepared, &finals[yielding], None)?,
         };
+        let a_tube = outer_tube_in(prepared, &finals[other], old_a)?;
+        let mut in_order = [None, None];
+        in_order[yielding] = Some(b_tube);
+        in_order[other] = Some(a_tube);
+        let tubes: Vec<ReachTube> = in_order.into_iter().flatten().collect();
         let worlds = world_tubes(finals, &tubes);
         let certificate = certify_worlds(&worlds, separation, &planner.hints())?;
         let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
@@ -541,6 +564,19 @@ fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Resu
         }
         drop(worlds);
         previous_tubes = Some(tubes);
+    }
+}
+
+/// The outer tube of `aircraft`, natively in the memory of the `old` tube if there is one.
+fn outer_tube_in(
+    prepared: &PreparedScenario,
+    aircraft: &PreparedAircraft,
+    old: Option<ReachTube>,
+) -> Result<ReachTube> {
+    let (problem, grid, directions) = (&aircraft.problem, &prepared.grid, aircraft.directions.as_slice());
+    match old {
+        Some(old) => compute_outer_tube_reusing(problem, grid, directions, old),
+        None => compute_outer_tube(problem, grid, directions),
     }
 }
 
@@ -693,18 +729,31 @@ mod tests {
         let tubes = compute_outer_tubes(&prepared, &prepared.aircraft).unwrap();
         let encounter = find_encounter(&prepared, &tubes).unwrap();
         let mut planner = Planner::new(&prepared, &tubes, &encounter).unwrap();
-        let first = planner.synthesise(1.0).unwrap();
-        assert!(!first.part_one_repeated);
+        // `beside` learns whether Part I repeats; it runs at least whenever Part II is solved.
+        let round = |planner: &mut Planner<'_>, k| {
+            let mut seen = None;
+            let (synthesis, _) = planner
+                .synthesise_beside(k, &mut |_, repeated| {
+                    seen = Some(repeated);
+                    None
+                })
+                .unwrap();
+            (synthesis, seen)
+        };
+        let (first, repeated) = round(&mut planner, 1.0);
+        assert_eq!(repeated, Some(false));
         planner.constraints[0].allowance += 0.05;
-        let again = planner.synthesise(1.0).unwrap();
-        assert!(again.part_one_repeated);
+        let (again, repeated) = round(&mut planner, 1.0);
+        assert_eq!(repeated, Some(true));
         // The kept Part I is the one posed afresh; Part II sees the raised allowance.
         let fresh = part_one(planner.method, 1.0, planner.part_one_rows.clone()).solve().unwrap();
         assert_eq!((&again.part_one.q, &again.part_one.shape_root), (&fresh.q, &fresh.shape_root));
         assert!(again.part_two.log_det < first.part_two.log_det - 1e-3);
-        assert!(!planner.synthesise(0.5).unwrap().part_one_repeated);
+        let (third, repeated) = round(&mut planner, 0.5);
+        assert!(third.part_one.status.is_solved() && repeated != Some(true));
         let direction = vec![0.0, 1.0, 0.0];
         planner.add(Constraint { sample: 150, direction, allowance: 0.0 }).unwrap();
-        assert!(!planner.synthesise(0.5).unwrap().part_one_repeated);
+        let (fourth, repeated) = round(&mut planner, 0.5);
+        assert!(fourth.part_one.status.is_solved() && repeated != Some(true));
     }
 }

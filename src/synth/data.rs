@@ -156,7 +156,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Support data of `problem`'s reach set along `l` at `tau = steps * h`. The control is channel
 /// 0; disturbance channels do not depend on the new control set and go into `constant`.
 pub fn support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
-    support_data_with(problem, l, h, steps, Some(&mut QuadratureCache::default()))
+    support_data_with(problem, l, h, steps, &mut QuadratureCache::default(), true)
 }
 
 /// [`support_data`] with the quadrature's evaluators kept in `cache` between calls (the same
@@ -168,7 +168,7 @@ pub fn support_data_cached(
     steps: usize,
     cache: &mut QuadratureCache,
 ) -> Result<SupportData> {
-    support_data_with(problem, l, h, steps, Some(cache))
+    support_data_with(problem, l, h, steps, cache, true)
 }
 
 /// The exact-support evaluators of the quadratures of `int |g|`, kept between calls of
@@ -210,7 +210,21 @@ impl QuadratureCache {
 /// bound ([`SupportData::step_bound`]): `abs_integral` is then the per-step Cauchy–Schwarz
 /// bound, still a rigorous upper bound but looser. (The quadrature costs more than the rest.)
 pub fn step_support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
-    support_data_with(problem, l, h, steps, None)
+    step_support_data_cached(problem, l, h, steps, &mut QuadratureCache::default())
+}
+
+/// [`step_support_data`] with the disturbance channels' quadratures kept in `cache` between
+/// calls: what the exact-support method's stages need, since their programs read only the
+/// step roots (a quadrotor `solve` spent 6.8% of its instructions on the quadratures of
+/// `abs_integral` it never read).
+pub fn step_support_data_cached(
+    problem: &ReachProblem,
+    l: &Vector,
+    h: f64,
+    steps: usize,
+    cache: &mut QuadratureCache,
+) -> Result<SupportData> {
+    support_data_with(problem, l, h, steps, cache, false)
 }
 
 fn support_data_with(
@@ -218,7 +232,8 @@ fn support_data_with(
     l: &Vector,
     h: f64,
     steps: usize,
-    mut quadrature: Option<&mut QuadratureCache>,
+    cache: &mut QuadratureCache,
+    quadrature_of_control: bool,
 ) -> Result<SupportData> {
     let n = problem.state_dim();
     if l.len() != n {
@@ -235,35 +250,32 @@ fn support_data_with(
         &(&whole.phi * problem.initial.center()
             + &whole.phi_integral * (&control.matrix * control.set.center())),
     ) + sqrt_quad_form(problem.initial.shape(), &phi_t_l)
-        + disturbance_support(problem, &whole.phi_integral, l, h, tau, quadrature.as_deref_mut())?;
+        + disturbance_support(problem, &whole.phi_integral, l, h, tau, cache)?;
     let c = &root_p * control.matrix.transpose(); // g(s) = C Phi(tau - s)' l
     let linear = &c * (whole.phi_integral.transpose() * l);
     let (step_roots, remainders) = step_gram_roots(&problem.a, &c, l, h, steps)?;
     let step_remainder = h.sqrt() * remainders;
     let cauchy_schwarz: f64 = step_roots.iter().map(|r| r.norm() * h.sqrt()).sum::<f64>() + step_remainder;
-    let abs_integral = match quadrature {
-        Some(cache) => {
-            let evaluator = cache.evaluator(&problem.a, &control.matrix, control.set.shape(), h)?;
-            quadrature_of_abs_g(evaluator, l, tau)?.min(cauchy_schwarz)
-        }
-        None => cauchy_schwarz,
+    let abs_integral = if quadrature_of_control {
+        let evaluator = cache.evaluator(&problem.a, &control.matrix, control.set.shape(), h)?;
+        quadrature_of_abs_g(evaluator, l, tau)?.min(cauchy_schwarz)
+    } else {
+        cauchy_schwarz
     };
     Ok(SupportData { constant, linear, abs_integral, step_roots, step_remainder, h })
 }
 
 /// The support of what the disturbance channels (all but the control) add to the reach set:
 /// `<l, F(tau) G r> + int |R^{1/2} G' Phi' l|` (quadrature value plus its error estimate; the
-/// quadrature's evaluators from `cache`, or built here without one).
+/// quadrature's evaluators from `cache`).
 fn disturbance_support(
     problem: &ReachProblem,
     phi_integral: &Mat,
     l: &Vector,
     h: f64,
     tau: f64,
-    cache: Option<&mut QuadratureCache>,
+    cache: &mut QuadratureCache,
 ) -> Result<f64> {
-    let mut local = QuadratureCache::default();
-    let cache = cache.unwrap_or(&mut local);
     let mut total = 0.0;
     for channel in problem.inputs.iter().skip(1) {
         let centre = l.dot(&(phi_integral * (&channel.matrix * channel.set.center())));
