@@ -100,7 +100,13 @@ pub fn yielding_support(
 ) -> Result<YieldingSupport> {
     let b = &prepared.aircraft[encounter.yielding];
     let l_b = b.model.embed_position(&constraint.direction);
-    let data = computed_data(prepared.scenario.synthesis.method, &b.problem, &l_b, steps_to(prepared, constraint.sample), cache)?;
+    let data = computed_data(
+        prepared.scenario.synthesis.method,
+        &b.problem,
+        &l_b,
+        steps_to(prepared, constraint.sample),
+        cache,
+    )?;
     let trim = l_b.dot(&b.model.trim_at(prepared.grid.time(constraint.sample)));
     Ok(YieldingSupport { data, trim, sample: constraint.sample })
 }
@@ -168,7 +174,13 @@ pub fn part_two_support(
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
     let l_a = a.model.embed_position(&towards_b);
-    stage_data(prepared.scenario.synthesis.method, &a.problem, &l_a, steps_to(prepared, constraint.sample), cache)
+    stage_data(
+        prepared.scenario.synthesis.method,
+        &a.problem,
+        &l_a,
+        steps_to(prepared, constraint.sample),
+        cache,
+    )
 }
 
 /// Part II's margin row for `constraint` against B's final set, whose support along it is at
