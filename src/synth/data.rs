@@ -210,24 +210,15 @@ impl QuadratureCache {
 /// bound ([`SupportData::step_bound`]): `abs_integral` is then the per-step Cauchy–Schwarz
 /// bound, still a rigorous upper bound but looser. (The quadrature costs more than the rest.)
 pub fn step_support_data(problem: &ReachProblem, l: &Vector, h: f64, steps: usize) -> Result<SupportData> {
-    step_support_data_cached(problem, l, h, steps, &mut QuadratureCache::default())
+    support_data_with(problem, l, h, steps, &mut QuadratureCache::default(), false)
 }
 
-/// [`step_support_data`] with the disturbance channels' quadratures kept in `cache` between
-/// calls: what the exact-support method's stages need, since their programs read only the
-/// step roots (a quadrotor `solve` spent 6.8% of its instructions on the quadratures of
-/// `abs_integral` it never read).
-pub fn step_support_data_cached(
-    problem: &ReachProblem,
-    l: &Vector,
-    h: f64,
-    steps: usize,
-    cache: &mut QuadratureCache,
-) -> Result<SupportData> {
-    support_data_with(problem, l, h, steps, cache, false)
-}
-
-fn support_data_with(
+/// Support data with the quadratures' evaluators kept in `cache` between calls;
+/// `abs_integral` is the quadrature of `int |g|` if `quadrature_of_control`, else the per-step
+/// bound ([`step_support_data`]). The exact-support method's stages read only the step roots:
+/// a quadrotor `solve` spent 6.8% of its instructions on quadratures of `abs_integral` it never
+/// read. The disturbance channels' quadratures are computed either way (they are in `constant`).
+pub fn support_data_with(
     problem: &ReachProblem,
     l: &Vector,
     h: f64,

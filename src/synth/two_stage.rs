@@ -16,7 +16,7 @@
 
 use serde::Serialize;
 
-use super::data::{step_support_data_cached, support_data_cached, QuadratureCache, SupportData};
+use super::data::{support_data_with, QuadratureCache, SupportData};
 use super::encounter::{nominal_position, Encounter};
 use super::stage::{MarginRow, StageOutcome, StageProblem};
 use crate::ellipsoid::Ellipsoid;
@@ -48,17 +48,6 @@ pub const MERGE_TOLERANCE: f64 = 3e-3;
 /// See [`MERGE_TOLERANCE`].
 pub const MAX_MERGED_STEPS: usize = 16;
 
-/// The support data of a stage's row, its steps merged for fewer cones.
-fn stage_data(
-    method: SynthesisMethod,
-    problem: &crate::reach::ReachProblem,
-    l: &Vector,
-    (h, steps): (f64, usize),
-    cache: &mut QuadratureCache,
-) -> Result<SupportData> {
-    computed_data(method, problem, l, (h, steps), cache)?.merged(MERGE_TOLERANCE, MAX_MERGED_STEPS)
-}
-
 /// The support data `method` reads: the exact-support programs read the step roots alone, and
 /// `abs_integral` is then the per-step bound, not the (costlier) quadrature.
 fn computed_data(
@@ -68,10 +57,7 @@ fn computed_data(
     (h, steps): (f64, usize),
     cache: &mut QuadratureCache,
 ) -> Result<SupportData> {
-    match method {
-        SynthesisMethod::ExactSupport => step_support_data_cached(problem, l, h, steps, cache),
-        _ => support_data_cached(problem, l, h, steps, cache),
-    }
+    support_data_with(problem, l, h, steps, cache, method != SynthesisMethod::ExactSupport)
 }
 
 fn steps_to(prepared: &PreparedScenario, sample: usize) -> (f64, usize) {
@@ -174,13 +160,9 @@ pub fn part_two_support(
     let a = &prepared.aircraft[encounter.other];
     let towards_b: Vec<f64> = constraint.direction.iter().map(|v| -v).collect();
     let l_a = a.model.embed_position(&towards_b);
-    stage_data(
-        prepared.scenario.synthesis.method,
-        &a.problem,
-        &l_a,
-        steps_to(prepared, constraint.sample),
-        cache,
-    )
+    let method = prepared.scenario.synthesis.method;
+    computed_data(method, &a.problem, &l_a, steps_to(prepared, constraint.sample), cache)?
+        .merged(MERGE_TOLERANCE, MAX_MERGED_STEPS)
 }
 
 /// Part II's margin row for `constraint` against B's final set, whose support along it is at
