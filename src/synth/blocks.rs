@@ -161,7 +161,9 @@ pub fn add_log_det(program: &mut ConicProgram, shape: &ShapeVariable) -> Affine 
 ///
 /// - scaled initial set: `r * int |g|`;
 /// - matrix norm: `s * int |g|` with `[[s I, L'], [L, s I]] ⪰ 0` (so `s >= |L|_2 = |Q|_2`),
-///   one PSD cone of size `2m`;
+///   one PSD cone of size `2m` for all rows: the first row that needs `s` adds it and leaves its
+///   index in `spectral` for the others (a cone per row made a 4-row quadrotor stage 3.5x
+///   slower);
 /// - exact support: `sum_k t_k + step_remainder` with `t_k >= sqrt(h) |L' R_k|_F`
 ///   (`= sqrt(h) |Q R_k|_F`, `R_k` a cleaned thin factor of `G_k`), one second-order cone of size
 ///   `m rank(R_k) + 1` per step (or merged run of steps).
@@ -170,12 +172,17 @@ pub fn add_support_bound(
     method: SynthesisMethod,
     shape: &ShapeVariable,
     data: &SupportData,
+    spectral: &mut Option<usize>,
 ) -> Affine {
     let m = shape.dim();
     match (method, *shape) {
         (_, ShapeVariable::Scaled { r, .. }) => Affine::term(r, data.abs_integral),
         (SynthesisMethod::ScaledInitialSet | SynthesisMethod::MatrixNorm, ShapeVariable::Full { .. }) => {
+            if let Some(s) = *spectral {
+                return Affine::term(s, data.abs_integral);
+            }
             let s = program.add_variables(1);
+            *spectral = Some(s);
             program.add_psd("matrix norm: [[s I, L'], [L, s I]] (2m)", 2 * m, |i, j| match (i < m, j < m) {
                 _ if i == j => Affine::term(s, 1.0),
                 (true, false) => shape.entry(j - m, i),

@@ -88,11 +88,12 @@ impl StageProblem {
         let q_first = program.add_variables(m);
         let shape = ShapeVariable::add(&mut program, self.method, m);
         add_containment(&mut program, q_first, &shape);
+        let mut spectral = None;
         let margins: Vec<Affine> = self
             .rows
             .iter()
             .map(|row| {
-                let bound = add_support_bound(&mut program, self.method, &shape, &row.support);
+                let bound = add_support_bound(&mut program, self.method, &shape, &row.support, &mut spectral);
                 let linear = (0..m).fold(Affine::default(), |e, i| {
                     e.plus(&Affine::term(q_first + i, -row.support.linear[i]))
                 });
