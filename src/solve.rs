@@ -526,11 +526,10 @@ fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Resu
             .map(Some)
             .collect();
         let mut old_tube = |i: usize| old.get_mut(i).and_then(Option::take);
-        let (old_b, old_a) = (old_tube(yielding), old_tube(other));
+        let (mut old_b, old_a) = (old_tube(yielding), old_tube(other));
         // A repeated Part I is the previous round's, and so is B's final set and its tube.
-        let mut old_b = Some(old_b);
         let (synthesis, b_tube) =
-            planner.synthesise_beside(k, &mut |b_final, repeated| match old_b.take()? {
+            planner.synthesise_beside(k, &mut |b_final, repeated| match old_b.take() {
                 Some(tube) if repeated => Some(Ok(tube)),
                 old_b => Some(outer_tube_in(prepared, b_final, old_b)),
             })?;
@@ -542,10 +541,7 @@ fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Resu
             None => outer_tube_in(prepared, &finals[yielding], None)?,
         };
         let a_tube = outer_tube_in(prepared, &finals[other], old_a)?;
-        let mut in_order = [None, None];
-        in_order[yielding] = Some(b_tube);
-        in_order[other] = Some(a_tube);
-        let tubes: Vec<ReachTube> = in_order.into_iter().flatten().collect();
+        let tubes = if yielding == 0 { vec![b_tube, a_tube] } else { vec![a_tube, b_tube] };
         let worlds = world_tubes(finals, &tubes);
         let certificate = certify_worlds(&worlds, separation, &planner.hints())?;
         let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
