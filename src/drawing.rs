@@ -16,7 +16,7 @@ use serde::Serialize;
 use crate::error::{Error, ErrorCode, Result};
 use crate::reach::lanes::LANES;
 use crate::reach::projection::MAX_OUTLINE_POINTS;
-use crate::reach::tube::ShapeKind;
+use crate::reach::tube::{InternalForm, ShapeKind};
 use crate::reach::ReachTube;
 use crate::reach::{outline_of_shapes, outline_rays, Shape2};
 use reachguard_kernels::pattern::ABSENT;
@@ -47,8 +47,8 @@ pub enum ShapeLayout<'a> {
     /// arrays, [`crate::report::LAYOUT`]).
     Full,
     /// The storage of this tube (see [`ReachTube`]): lane-interleaved in batches of
-    /// [`crate::reach::lanes::LANES`] directions, the internal shapes packed, the external ones
-    /// on their pattern's entries alone.
+    /// [`crate::reach::lanes::LANES`] directions, the internal shapes packed or as their factors
+    /// `M` ([`ReachTube::internal_form`]), the external ones packed on their pattern's entries alone.
     Lanes(&'a ReachTube),
 }
 
@@ -79,8 +79,31 @@ impl TubeArrays<'_> {
         }
     }
 
+    /// The projection on `axes` of direction `dir`'s internal shape `M M'` at sample `k` from its
+    /// factor `M` in a tube's storage: entry `(r, c)` is `sum_q M_rq M_cq`, the sum the tube's
+    /// packed shapes take ([`ReachTube::packed_block`]), over `n` products per entry rather than
+    /// `n^2 (n + 1) / 2` for the whole shape.
+    fn projected_factor(&self, samples: usize, dir: usize, k: usize, axes: &[usize]) -> SmallShape {
+        let n = self.state_dim;
+        let base = self.index(n * n, samples, dir, k, 0);
+        let d = axes.len();
+        let mut shape: SmallShape = [0.0; 9];
+        for c in 0..d {
+            for r in c..d {
+                let (i, j) = (axes[r] * LANES, axes[c] * LANES);
+                let mut acc = 0.0;
+                for column in self.internal[base..].chunks(n * LANES).take(n) {
+                    acc += column[i] * column[j];
+                }
+                (shape[c * d + r], shape[r * d + c]) = (acc, acc);
+            }
+        }
+        shape
+    }
+
     /// Where entry `(i, j)` of a shape of `kind` stands among its numbers, at `j n + i`
-    /// ([`ABSENT`] for an entry not stored, a zero).
+    /// ([`ABSENT`] for an entry not stored, a zero). Not for a tube's internal shapes kept as
+    /// factors ([`Self::projected_factor`]).
     fn entry_positions(&self, kind: ShapeKind) -> Vec<usize> {
         match self.layout {
             ShapeLayout::Lanes(tube) => tube.full_slots(kind),
@@ -257,7 +280,10 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
         inner: vec![],
     };
     let external_positions = (t.shape_len(ShapeKind::External), t.entry_positions(ShapeKind::External));
-    let internal_positions = (t.shape_len(ShapeKind::Internal), t.entry_positions(ShapeKind::Internal));
+    let internal_positions = match t.layout {
+        ShapeLayout::Lanes(tube) if tube.internal_form == Some(InternalForm::Factors) => None,
+        _ => Some((t.shape_len(ShapeKind::Internal), t.entry_positions(ShapeKind::Internal))),
+    };
     let rays = outline_rays(options.points);
     // Per sample one small shape per direction, in reused buffers: a drawing projects every
     // direction's shapes at every sample (two aircraft, 30 directions, 201 samples: 24,000).
@@ -283,8 +309,13 @@ fn draw_one(t: &TubeArrays<'_>, options: &DrawingOptions, check: ShapeCheck) -> 
         };
         externals.clear();
         externals.extend((0..t.direction_count).map(|dir| project(t.external, &external_positions, dir)));
+        // From a tube's internal factors only the projected entries are formed.
+        let project_internal = |dir: usize| match &internal_positions {
+            Some(positions) => project(t.internal, positions, dir),
+            None => t.projected_factor(samples, dir, k, &options.axes),
+        };
         internals.clear();
-        internals.extend((0..t.direction_count).map(|dir| project(t.internal, &internal_positions, dir)));
+        internals.extend((0..t.direction_count).map(project_internal));
         drawing.centers.extend_from_slice(&projected_centre);
         if d == 2 {
             planar.clear();
@@ -376,12 +407,17 @@ mod tests {
         let tubes = crate::solve::compute_tubes(&prepared, &prepared.aircraft).unwrap();
         let r = crate::report::report_of(&prepared, &tubes, true).unwrap();
         let from_report: Vec<_> = r.aircraft.iter().map(TubeArrays::from).collect();
+        // The tubes keep their internal approximations as factors; these as packed shapes.
+        let shaped = crate::solve::compute_tubes_with_shapes(&prepared, &prepared.aircraft).unwrap();
         for axes in [vec![0, 1], vec![2, 0, 1]] {
             let options = DrawingOptions { axes, points: 40, stride: 3 };
-            let direct = draw_tubes(&prepared.aircraft, &tubes, &prepared.grid.times(), &options).unwrap();
+            let times = prepared.grid.times();
+            let direct = draw_tubes(&prepared.aircraft, &tubes, &times, &options).unwrap();
+            let from_shapes = draw_tubes(&prepared.aircraft, &shaped, &times, &options).unwrap();
             let via_report = draw(&from_report, &options).unwrap();
-            for (a, b) in direct.iter().zip(&via_report) {
+            for ((a, b), c) in direct.iter().zip(&via_report).zip(&from_shapes) {
                 assert_eq!((&a.outer, &a.inner, &a.centers), (&b.outer, &b.inner, &b.centers));
+                assert_eq!((&a.outer, &a.inner, &a.centers), (&c.outer, &c.inner, &c.centers));
             }
         }
     }

@@ -145,7 +145,7 @@ pub fn reach_report(prepared: &PreparedScenario) -> Result<ReachReport> {
 
 /// [`reach_report`] and the tubes behind it (for a certificate of the same tubes).
 pub fn reach_report_with_tubes(prepared: &PreparedScenario) -> Result<(ReachReport, Vec<ReachTube>)> {
-    let tubes = crate::solve::compute_tubes(prepared, &prepared.aircraft)?;
+    let tubes = crate::solve::compute_tubes_with_shapes(prepared, &prepared.aircraft)?;
     Ok((report_of(prepared, &tubes, true)?, tubes))
 }
 
@@ -269,9 +269,7 @@ impl AtSample<'_> {
     /// along `l_pos` first.
     fn inner_candidates(&self, l_pos: &Vector) -> Result<Vec<Ellipsoid>> {
         let l = self.embed(l_pos);
-        let widths: Vec<f64> = (0..self.tube.direction_count)
-            .map(|d| self.tube.internal_half_width(d, self.sample, &l))
-            .collect();
+        let widths = self.tube.internal_half_widths(self.sample, &l);
         stable_order(&widths, true)
             .into_iter()
             .take(INNER_CANDIDATES)

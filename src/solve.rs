@@ -22,7 +22,7 @@ use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::Vector;
 use crate::reach::parallel::{join, map_on_threads, thread_limit};
 use crate::reach::{
-    compute_outer_tube, compute_outer_tube_reusing, compute_tubes_reusing, ReachTube, TubeJob,
+    compute_outer_tube, compute_outer_tube_reusing, compute_tubes_reusing, InternalForm, ReachTube, TubeJob,
 };
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
@@ -190,9 +190,19 @@ pub struct SolveRun {
     pub final_tubes: Option<(Vec<PreparedAircraft>, Vec<ReachTube>)>,
 }
 
-/// Tubes of every aircraft.
+/// Tubes of every aircraft, their internal approximations kept as factors (formed into shapes
+/// where read: the cheaper form unless nearly every shape is read).
 pub fn compute_tubes(prepared: &PreparedScenario, aircraft: &[PreparedAircraft]) -> Result<Vec<ReachTube>> {
-    tubes_of(prepared, aircraft, true, Vec::new())
+    tubes_of(prepared, aircraft, Some(InternalForm::Factors), Vec::new())
+}
+
+/// [`compute_tubes`] with the internal shapes formed at every sample as the tubes are computed
+/// ([`InternalForm::Shapes`]): for callers that read every shape (a report with all of them).
+pub fn compute_tubes_with_shapes(
+    prepared: &PreparedScenario,
+    aircraft: &[PreparedAircraft],
+) -> Result<Vec<ReachTube>> {
+    tubes_of(prepared, aircraft, Some(InternalForm::Shapes), Vec::new())
 }
 
 /// Outer tubes of every aircraft (no internal approximations): what the verifier needs.
@@ -200,7 +210,7 @@ pub fn compute_outer_tubes(
     prepared: &PreparedScenario,
     aircraft: &[PreparedAircraft],
 ) -> Result<Vec<ReachTube>> {
-    tubes_of(prepared, aircraft, false, Vec::new())
+    tubes_of(prepared, aircraft, None, Vec::new())
 }
 
 /// The tubes of `aircraft`, natively in the memory of the `old` tubes
@@ -208,7 +218,7 @@ pub fn compute_outer_tubes(
 fn tubes_of(
     prepared: &PreparedScenario,
     aircraft: &[PreparedAircraft],
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
     old: Vec<ReachTube>,
 ) -> Result<Vec<ReachTube>> {
     let jobs: Vec<TubeJob<'_>> = aircraft.iter().map(|a| (&a.problem, a.directions.as_slice())).collect();
@@ -593,7 +603,8 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
 /// Runs the whole pipeline on a two-aircraft scenario.
 pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> Result<SolveRun> {
     let separation = prepared.scenario.separation;
-    let tubes = tubes_of(prepared, &prepared.aircraft, initial_tubes == InitialTubes::Full, Vec::new())?;
+    let internal = (initial_tubes == InitialTubes::Full).then_some(InternalForm::Factors);
+    let tubes = tubes_of(prepared, &prepared.aircraft, internal, Vec::new())?;
     // The initial certificate is only reported, never read by the planning: natively the two run
     // at once (the certificate of the unseparated sets, whose failing samples the verifier
     // searches hardest, took about a ninth of a quadrotor `solve`).

@@ -17,7 +17,8 @@ use crate::reach::ReachTube;
 use crate::report::{aircraft_summary, report_of, AircraftReach};
 use crate::scenario::{parse_json, parse_scenario, prepare, PreparedAircraft, PreparedScenario, Scenario};
 use crate::solve::{
-    certify, compute_outer_tubes, compute_tubes, solve_with as solve_core, Certificate, InitialTubes,
+    certify, compute_outer_tubes, compute_tubes, compute_tubes_with_shapes, solve_with as solve_core,
+    Certificate, InitialTubes,
 };
 
 #[wasm_bindgen(typescript_custom_section)]
@@ -241,9 +242,12 @@ fn drawings_js(
 fn reach_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
-    let tubes = compute_tubes(&prepared, &prepared.aircraft)?;
+    let arrays = options.tubes.unwrap_or(true);
+    // Every shape goes out as an array: formed as the tubes are computed, not from factors.
+    let tubes =
+        if arrays { compute_tubes_with_shapes } else { compute_tubes }(&prepared, &prepared.aircraft)?;
     let mut report = report_of(&prepared, &tubes, false)?;
-    let with_tubes = options.tubes.unwrap_or(true).then_some(tubes.as_slice());
+    let with_tubes = arrays.then_some(tubes.as_slice());
     let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft), with_tubes)?;
     let js = to_js(&report)?;
     set(&js, "aircraft", &aircraft)?;

@@ -78,7 +78,7 @@ struct Batch {
     images: Vec<Vec<Lane>>,
     w: Vec<Lane>,
     sw: Vec<Lane>,
-    /// `M_k M_k'`, packed, at the samples.
+    /// `M_k M_k'`, packed, at the samples (kept as [`InternalForm::Shapes`] only).
     gram: Vec<Lane>,
     /// Weights of the input parts of the external sum (scratch).
     part_weights: Vec<[Option<f64>; LANES]>,
@@ -87,7 +87,12 @@ struct Batch {
 }
 
 impl Batch {
-    fn new(p: &StepMatrices, start: Start<'_>, directions: &[Vector]) -> Self {
+    fn new(
+        p: &StepMatrices,
+        start: Start<'_>,
+        directions: &[Vector],
+        internal: Option<InternalForm>,
+    ) -> Self {
         let n = p.packing.n;
         let l = (0..n).map(|i| std::array::from_fn(|t| directions[t.min(directions.len() - 1)][i])).collect();
         Batch {
@@ -103,14 +108,25 @@ impl Batch {
             images: vec![vec![ZERO; n]; p.inner_rows.len()],
             w: vec![ZERO; n],
             sw: vec![ZERO; n],
-            gram: vec![ZERO; p.packing.len()],
+            gram: vec![ZERO; if internal == Some(InternalForm::Shapes) { p.packing.len() } else { 0 }],
             part_weights: Vec::with_capacity(p.outer_active.len()),
             probe: ZERO,
         }
     }
 }
 
-/// Runs the recursions (the internal one if `with_internal`) along the good curves starting at
+/// What the batches keep of the internal approximations at every sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InternalForm {
+    /// The square-root factors `M` (`n x n`, column-major): callers form `M M'` where they
+    /// need it ([`crate::lanes::Packing::gram`]), which saves forming it at every sample when
+    /// few are read (a report reads one; a drawing needs only the rows of its axes).
+    Factors,
+    /// The shapes `M M'`, packed: for callers that read every shape.
+    Shapes,
+}
+
+/// Runs the recursions (the internal one if `with_internal`, kept in that form) along the good curves starting at
 /// `directions` (at most [`LANES`]), writing every sample into `out`, compiled for `isa`
 /// (callers pass [`Isa::detected`]; one this CPU lacks runs the baseline). Every `isa` gives
 /// the same bits: the kernels multiply and add separately (Rust never fuses them into FMAs), in
@@ -123,7 +139,7 @@ pub fn propagate_batch_with(
     steps: Steps,
     directions: &[Vector],
     out: &mut BatchOutput<'_>,
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
 ) -> bool {
     let args = (p, start, steps, directions, out, with_internal);
     match isa.available() {
@@ -148,7 +164,8 @@ pub fn propagate_batch_with(
 }
 
 /// The arguments of [`propagate_batch_with`], passed as one to the per-ISA copies.
-type Args<'a, 'b, 'c> = (&'a StepMatrices, Start<'a>, Steps, &'a [Vector], &'b mut BatchOutput<'c>, bool);
+type Args<'a, 'b, 'c> =
+    (&'a StepMatrices, Start<'a>, Steps, &'a [Vector], &'b mut BatchOutput<'c>, Option<InternalForm>);
 
 /// The vector instruction sets the batch kernels are compiled for. In wasm and on other CPUs
 /// only [`Isa::Baseline`] (the target's default: SSE2 on x86-64, `simd128` in the npm package).
@@ -214,12 +231,12 @@ mod x86 {
 /// Natively they are inlined into each instruction set's copy, which is what compiles them for it.
 #[inline(always)]
 fn run((p, start, steps, directions, out, with_internal): Args<'_, '_, '_>) -> bool {
-    let mut b = Batch::new(p, start, directions);
+    let mut b = Batch::new(p, start, directions, with_internal);
     out.store(&mut b, p, 0, with_internal);
     for step in 1..=steps.total {
         advance_directions(p, &mut b);
         external_step(p, &mut b);
-        if with_internal {
+        if with_internal.is_some() {
             internal_step(p, &mut b);
         }
         if step % steps.substeps == 0 {
@@ -426,14 +443,18 @@ impl ShapeSink<'_> {
     /// Stores sample `k`'s shapes, the `lanes` of each stored entry in turn.
     #[inline(always)]
     fn store(&mut self, k: usize, lanes: &[Lane]) {
-        let len = lanes.len();
+        let values = lanes.as_flattened();
         match self {
             ShapeSink::Written(storage) => {
-                let block = &mut storage[k * len * LANES..(k + 1) * len * LANES];
-                for (o, v) in block.chunks_exact_mut(LANES).zip(lanes) {
-                    o.copy_from_slice(v);
-                }
+                storage[k * values.len()..(k + 1) * values.len()].copy_from_slice(values);
             }
+            // In wasm one copy of the sample (`memory.copy`): a copy per lane was a call each
+            // (`reach` 4.7 M instructions more). Natively a copy per lane, which compiles to
+            // vector moves: glibc copies a sample's 13 KB with `rep movsb`, which valgrind
+            // counts as one instruction per byte (12,955 for a 12.8 KB copy) and which would
+            // swamp the benchmarks' instruction counts; alternating timed runs could not tell
+            // the two apart.
+            ShapeSink::Appended(storage) if cfg!(target_arch = "wasm32") => storage.extend_from_slice(values),
             ShapeSink::Appended(storage) => {
                 for v in lanes {
                     storage.extend_from_slice(v);
@@ -456,7 +477,9 @@ pub struct BatchOutput<'a> {
     /// Their external shapes on the pattern's entries, `[sample][pattern entry][LANES]` (the
     /// others are structural zeros, not stored; see [`SymmetricPattern::slots`]).
     pub external: ShapeSink<'a>,
-    /// Their internal shapes, `[sample][packed entry][LANES]` (unused for an outer-only tube).
+    /// Their internal shapes in the form asked for ([`InternalForm`]): the factors `M`,
+    /// `[sample][n * n entry, column-major][LANES]`, or the shapes `M M'`,
+    /// `[sample][packed entry][LANES]` (unused for an outer-only tube).
     pub internal: ShapeSink<'a>,
     /// Samples per direction.
     pub samples: usize,
@@ -467,17 +490,21 @@ pub struct BatchOutput<'a> {
 }
 
 impl BatchOutput<'_> {
-    /// Stores sample `k` of every lane (`M M'` computed here: only samples need it).
+    /// Stores sample `k` of every lane, the internal shapes in the form asked for.
     #[cfg_attr(target_arch = "wasm32", inline(never))]
     #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
-    fn store(&mut self, b: &mut Batch, p: &StepMatrices, k: usize, with_internal: bool) {
+    fn store(&mut self, b: &mut Batch, p: &StepMatrices, k: usize, with_internal: Option<InternalForm>) {
         let n = self.n;
-        probe(&mut b.probe, &b.x);
-        probe(&mut b.probe, &b.l);
-        if with_internal {
-            p.packing.gram(&mut b.gram, &b.m);
-            probe(&mut b.probe, &b.gram);
-        }
+        probe(&mut b.probe, &b.x, 1.0);
+        probe(&mut b.probe, &b.l, 1.0);
+        let internal = match with_internal {
+            Some(InternalForm::Shapes) => {
+                p.packing.gram(b.gram.as_flattened_mut(), b.m.as_flattened());
+                Some((&b.gram, 1.0))
+            }
+            Some(InternalForm::Factors) => Some((&b.m, factor_scale(n))),
+            None => None,
+        };
         let at = |t: usize| t * self.samples + k;
         for t in 0..self.count {
             for (o, l) in self.good_curves[at(t) * n..(at(t) + 1) * n].iter_mut().zip(&b.l) {
@@ -486,27 +513,65 @@ impl BatchOutput<'_> {
         }
         // The external shapes on the pattern's entries alone (the others are structural zeros).
         self.external.store(k, &b.x);
-        if with_internal {
-            self.internal.store(k, &b.gram);
+        if let Some((values, scale)) = internal {
+            probe(&mut b.probe, values, scale);
+            self.internal.store(k, values);
         }
     }
 }
 
-/// `acc += 0 v` over `values`: stays zero while every value is finite. Four partial sums, so
-/// that the adds do not wait on each other.
+/// The `s` for which [`probe`] of `v s` over the entries `v` of an `n x n` factor `M` flags any
+/// `|v|` above `T = sqrt(MAX / 2n)` (`v s` overflows): while every `|v| <= T`, every entry of
+/// `M M'`, which the readers form later (a sum of `n` products of at most `T^2` each), is
+/// finite too.
 #[inline(always)]
-fn probe(acc: &mut Lane, values: &[Lane]) {
+fn factor_scale(n: usize) -> f64 {
+    f64::MAX / (f64::MAX / (2.0 * n as f64)).sqrt()
+}
+
+/// `acc += 0 (v scale)` over `values`: stays zero while every `v scale` is finite (`scale = 1`:
+/// every value). Four partial sums, so that the adds do not wait on each other.
+#[inline(always)]
+fn probe(acc: &mut Lane, values: &[Lane], scale: f64) {
     let mut parts = [ZERO; 4];
     let quads = values.chunks_exact(4);
     for v in quads.remainder() {
-        mul_add(&mut parts[0], 0.0, v);
+        mul_add(&mut parts[0], 0.0, &v.map(|x| x * scale));
     }
     for quad in quads {
         for (part, v) in parts.iter_mut().zip(quad) {
-            mul_add(part, 0.0, v);
+            mul_add(part, 0.0, &v.map(|x| x * scale));
         }
     }
     for part in &parts {
         mul_add(acc, 1.0, part);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_factor_probe_flags_factors_whose_gram_could_overflow() {
+        let n = 10;
+        let threshold = (f64::MAX / (2.0 * n as f64)).sqrt();
+        let probed = |v: f64| {
+            let mut m = vec![[1.0; LANES]; n * n];
+            m[37][LANES - 1] = v;
+            let mut acc = ZERO;
+            probe(&mut acc, &m, factor_scale(n));
+            acc.iter().all(|x| *x == 0.0)
+        };
+        assert!(probed(0.99 * threshold) && probed(-0.99 * threshold));
+        // Finite, but `n` products of its square would overflow.
+        assert!(!probed(1.01 * threshold) && !probed(-1e300));
+        assert!(!probed(f64::INFINITY) && !probed(f64::NAN));
+        // At the threshold every entry of `M M'` is finite.
+        let m = vec![[0.99 * threshold; LANES]; n * n];
+        let packing = crate::lanes::Packing::new(n);
+        let mut gram = vec![0.0; packing.len() * LANES];
+        packing.gram(&mut gram, m.as_flattened());
+        assert!(gram.iter().all(|x| x.is_finite()));
     }
 }

@@ -170,18 +170,23 @@ impl Packing {
         self.entries.iter().map(|&(i, j)| m[(i, j)]).collect()
     }
 
-    /// `out = M M'` (packed) for a square lane matrix `M` (full, column-major).
-    #[inline(always)]
-    pub fn gram(&self, out: &mut [Lane], m: &[Lane]) {
+    /// `out = M M'` packed (`out[e * LANES + t]`, `np` entries) for the lanes of a square
+    /// factor `M` (full, column-major: entry `(i, k)` of lane `t` at `(k n + i) LANES + t`), the
+    /// form in which the tubes store their internal shapes. In wasm kept out of line, one copy
+    /// that callers in the size-optimised crate run as compiled here; natively inlined, into
+    /// each instruction set's copy of the batch kernels too.
+    #[cfg_attr(target_arch = "wasm32", inline(never))]
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+    pub fn gram(&self, out: &mut [f64], m: &[f64]) {
         // Column `j` of the packed lower triangle, two entries at a time: they share the loads
         // of `m_kj`, and their sums (each over ascending `k`, as a plain loop would) do not
         // wait on each other.
         let n = self.n;
         let mut rest = out;
         for j in 0..n {
-            let (column, tail) = rest.split_at_mut(n - j);
+            let (column, tail) = rest.split_at_mut((n - j) * LANES);
             rest = tail;
-            let mut pairs = column.chunks_exact_mut(2);
+            let mut pairs = column.chunks_exact_mut(2 * LANES);
             let mut i = j;
             for pair in &mut pairs {
                 gram_block::<2>(pair, m, n, i, j);
@@ -289,17 +294,21 @@ pub fn sparse_dot(x: &[f64], products: &[(usize, f64)]) -> f64 {
     products.iter().map(|&(e, p)| x[e] * p).sum()
 }
 
-/// `out[u] = sum_k M_{i+u,k} M_jk` for `u < W` (`M` full, column-major, `n x n`).
+/// `out[u] = sum_k M_{i+u,k} M_jk` for `u < W` (`M` full, column-major, `n x n`, lanes
+/// interleaved as in [`Packing::gram`]).
 #[inline(always)]
-fn gram_block<const W: usize>(out: &mut [Lane], m: &[Lane], n: usize, i: usize, j: usize) {
+fn gram_block<const W: usize>(out: &mut [f64], m: &[f64], n: usize, i: usize, j: usize) {
     let mut acc = [ZERO; W];
-    for m_k in m.chunks_exact(n) {
-        let c = &m_k[j];
-        for (a, x) in acc.iter_mut().zip(&m_k[i..i + W]) {
-            mul_add_lanes(a, x, c);
+    for m_k in m.chunks_exact(n * LANES) {
+        let c = &m_k[j * LANES..][..LANES];
+        for (w, a) in acc.iter_mut().enumerate() {
+            let x = &m_k[(i + w) * LANES..][..LANES];
+            for ((a, x), c) in a.iter_mut().zip(x).zip(c) {
+                *a += x * c;
+            }
         }
     }
-    out.copy_from_slice(&acc);
+    out.copy_from_slice(acc.as_flattened());
 }
 
 /// `c_ij l_i l_j` for packed entry `(i, j)`: `c = 1` on the diagonal, 2 off it.
@@ -535,12 +544,31 @@ mod tests {
         let mut am = vec![ZERO; 16];
         rows.mul_full(&mut am, &m_lanes);
         let mut gram = vec![ZERO; packing.len()];
-        packing.gram(&mut gram, &m_lanes);
+        packing.gram(gram.as_flattened_mut(), m_lanes.as_flattened());
         for (t, s) in scales.iter().enumerate() {
             let got: Vec<f64> = am.iter().map(|v| v[t]).collect();
             assert!((Mat::from_column_slice(4, 4, &got) - &a * &m * *s).norm() < 1e-12 * (1.0 + s.abs()));
             unpack_lane(&mut full, &gram, &packing, t);
             assert!((Mat::from_column_slice(4, 4, &full) - &x * (s * s)).norm() < 1e-11 * (1.0 + s * s));
+        }
+    }
+
+    #[test]
+    fn the_gram_of_stored_factors_takes_each_sum_in_order() {
+        let n = 5;
+        let packing = Packing::new(n);
+        let m: Vec<Lane> = (0..n * n)
+            .map(|e| std::array::from_fn(|t| ((e * 31 + t * 17) % 13) as f64 / 7.0 - 0.9))
+            .collect();
+        let mut gram = vec![f64::NAN; packing.len() * LANES];
+        packing.gram(&mut gram, m.as_flattened());
+        let gram: Vec<Lane> = gram.chunks_exact(LANES).map(|c| std::array::from_fn(|t| c[t])).collect();
+        for (e, &(i, j)) in packing.entries.iter().enumerate() {
+            for t in 0..LANES {
+                // Each entry's sum over ascending `k` from 0, as a plain loop would take it.
+                let expected = (0..n).fold(0.0, |acc, k| acc + m[k * n + i][t] * m[k * n + j][t]);
+                assert_eq!(gram[e][t].to_bits(), expected.to_bits(), "entry {e} lane {t}");
+            }
         }
     }
 

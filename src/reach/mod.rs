@@ -25,7 +25,7 @@ pub use subspace_bound::SubspaceBound;
 pub use support::{ExactSupport, SupportEstimate};
 pub use tube::{
     compute_outer_tube, compute_outer_tube_reusing, compute_tube, compute_tubes, compute_tubes_reusing,
-    PositionExternals, ReachTube, TubeJob,
+    InternalForm, PositionExternals, ReachTube, TubeJob,
 };
 
 use crate::dynamics::LinearSystem;

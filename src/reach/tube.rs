@@ -7,6 +7,7 @@
 //! part's image of `l_{k+1}`, so it stays PSD. The intersection of the externals is the outer
 //! tube, the union of the internals the inner tube.
 
+pub use reachguard_kernels::batch::InternalForm;
 use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
@@ -14,6 +15,7 @@ use super::lanes::{
     Packing, SampleBlocks, LANES,
 };
 use reachguard_kernels::pattern::ABSENT;
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use super::parallel::{map_on_threads, thread_limit};
@@ -24,15 +26,19 @@ use crate::linalg::{check_finite, Mat, Vector};
 
 /// A computed tube in the problem's (deviation) coordinates.
 ///
-/// Bulk storage is flat. Each shape is packed (its lower triangle, column by column,
-/// `np = n (n + 1) / 2` numbers; see [`super::lanes::Packing`]); an external shape keeps only
-/// the `na` entries of the external pattern (`propagator.kernel.pattern`: the others are
-/// structural zeros, 32 of the quadrotor's 55), an internal one all `np`. The shapes are
-/// lane-interleaved as the tube kernels compute them: directions go in batches of [`LANES`],
-/// and the entry in slot `s` ([`slot`]: the pattern's, or the packed index for an internal
-/// shape) of direction `d`'s shape at sample `k` is at
-/// `((d / LANES * (samples + 1) + k) * na + s) * LANES + d % LANES` (`np` for `na` for an
-/// internal shape; see [`shape_lanes`]). A
+/// Bulk storage is flat. An external shape is packed (its lower triangle, column by column; see
+/// [`super::lanes::Packing`]) on the `na` entries of the external pattern alone
+/// (`propagator.kernel.pattern`: the others are structural zeros, 32 of the quadrotor's
+/// `np = n (n + 1) / 2 = 55`). An internal shape `M M'` is kept as [`ReachTube::internal_form`]
+/// says: as its square-root factor `M` (`n x n`, column-major, as the recursion computes it;
+/// the readers form `M M'` where they need it, [`ReachTube::packed_block`], and most read a few
+/// samples: the report one, a drawing of two or three axes only those rows of `M`), or packed,
+/// all `np` entries, for callers that read every shape. The shapes are lane-interleaved as the
+/// tube kernels compute them: directions go in batches of [`LANES`], and stored entry `s` of
+/// direction `d`'s shape at sample `k` (the pattern's slot [`slot`] for an external shape; the
+/// packed index, or `k n + i` for entry `(i, k)` of a factor, for an internal one) is at
+/// `((d / LANES * (samples + 1) + k) * na + s) * LANES + d % LANES` (`na` is then `np` or `n^2`
+/// for an internal shape; see [`shape_lanes`]). A
 /// sample's shapes are then a few contiguous blocks, which is how the verifier reads them. The
 /// last batch is whole: its lanes past the last direction repeat that direction. Good-curve
 /// directions are `[direction][sample][n]`. Reports unpack the shapes to full matrices per
@@ -54,9 +60,11 @@ pub struct ReachTube {
     pub good_curves: Vec<f64>,
     /// External shapes, `[batch][sample][na][LANES]` on the pattern's entries (see above).
     pub external: Vec<f64>,
-    /// Internal shapes, `[batch][sample][np][LANES]` packed; empty for a tube from
-    /// [`compute_outer_tube`].
+    /// Internal shapes, `[batch][sample][n * n or np][LANES]` as factors or packed shapes (see
+    /// above); empty for a tube from [`compute_outer_tube`].
     pub internal: Vec<f64>,
+    /// The form of `internal` (`None` for an outer-only tube).
+    pub internal_form: Option<InternalForm>,
     /// The step matrices the tube was computed with (for support bounds).
     pub propagator: Propagator,
     /// Initial shape `X0` (for support bounds).
@@ -64,20 +72,25 @@ pub struct ReachTube {
 }
 
 /// Computes the tube of `problem` on `grid` along the good curves starting at `directions`.
+/// Its internal approximations are kept as factors ([`InternalForm::Factors`]).
 pub fn compute_tube(problem: &ReachProblem, grid: &TimeGrid, directions: &[Vector]) -> Result<ReachTube> {
-    compute_tube_parts(problem, grid, directions, true, usize::MAX, Storage::default())
+    compute_tube_parts(problem, grid, directions, Some(InternalForm::Factors), usize::MAX, Storage::default())
 }
 
 /// One tube of [`compute_tubes`]: a problem and its initial directions.
 pub type TubeJob<'a> = (&'a ReachProblem, &'a [Vector]);
 
 /// The tubes of several problems on one grid, in order (internal approximations if
-/// `with_internal`): [`compute_tube`] or [`compute_outer_tube`] of each, the same bits. When
+/// `with_internal`, in that form): [`compute_tube`] or [`compute_outer_tube`] of each, the same bits. When
 /// there are at least as many tubes as threads ([`worker_threads`] of their work together),
 /// each thread computes whole tubes, so that their set-up and storage run in parallel too and
 /// every tube's memory stays with one core; else each tube is split over the threads by its
 /// batches. The first error, in job order, is returned.
-pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool) -> Result<Vec<ReachTube>> {
+pub fn compute_tubes(
+    jobs: &[TubeJob<'_>],
+    grid: &TimeGrid,
+    with_internal: Option<InternalForm>,
+) -> Result<Vec<ReachTube>> {
     tubes_in(jobs, grid, with_internal, std::iter::repeat_with(Storage::default))
 }
 
@@ -91,7 +104,7 @@ pub fn compute_tubes(jobs: &[TubeJob<'_>], grid: &TimeGrid, with_internal: bool)
 pub fn compute_tubes_reusing(
     jobs: &[TubeJob<'_>],
     grid: &TimeGrid,
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
     old: Vec<ReachTube>,
 ) -> Result<Vec<ReachTube>> {
     if cfg!(target_arch = "wasm32") {
@@ -106,7 +119,7 @@ pub fn compute_tubes_reusing(
 fn tubes_in(
     jobs: &[TubeJob<'_>],
     grid: &TimeGrid,
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
     storages: impl Iterator<Item = Storage>,
 ) -> Result<Vec<ReachTube>> {
     let one = |&(problem, directions): &TubeJob<'_>, threads: usize, storage: Storage| {
@@ -133,7 +146,7 @@ pub fn compute_outer_tube(
     grid: &TimeGrid,
     directions: &[Vector],
 ) -> Result<ReachTube> {
-    compute_tube_parts(problem, grid, directions, false, usize::MAX, Storage::default())
+    compute_tube_parts(problem, grid, directions, None, usize::MAX, Storage::default())
 }
 
 /// [`compute_outer_tube`] in the memory of the `old` tube, which it consumes (natively; see
@@ -148,7 +161,7 @@ pub fn compute_outer_tube_reusing(
         drop(old);
         return compute_outer_tube(problem, grid, directions);
     }
-    compute_tube_parts(problem, grid, directions, false, usize::MAX, old.into_storage())
+    compute_tube_parts(problem, grid, directions, None, usize::MAX, old.into_storage())
 }
 
 /// Memory for a tube's bulk storage, allocated (not yet written) by the thread that will free
@@ -163,15 +176,30 @@ struct Storage {
 impl Storage {
     /// `self` emptied, with room for the tube of `job` (for its external shapes, room for every
     /// packed entry: the pattern is not known yet).
-    fn reserved(self, &(problem, directions): &TubeJob<'_>, grid: &TimeGrid, with_internal: bool) -> Self {
+    fn reserved(
+        self,
+        &(problem, directions): &TubeJob<'_>,
+        grid: &TimeGrid,
+        with_internal: Option<InternalForm>,
+    ) -> Self {
         let (n, samples) = (problem.state_dim(), grid.samples + 1);
-        let shapes = shape_storage_len(n * (n + 1) / 2, directions.len(), samples);
+        let external = shape_storage_len(n * (n + 1) / 2, directions.len(), samples);
+        let internal =
+            internal_entries(n, with_internal).map_or(0, |e| shape_storage_len(e, directions.len(), samples));
         Storage {
             good_curves: emptied(self.good_curves, directions.len() * samples * n),
-            external: emptied(self.external, shapes),
-            internal: emptied(self.internal, if with_internal { shapes } else { 0 }),
+            external: emptied(self.external, external),
+            internal: emptied(self.internal, internal),
         }
     }
+}
+
+/// Entries stored per internal shape in `form` (`None` without internal approximations).
+fn internal_entries(n: usize, form: Option<InternalForm>) -> Option<usize> {
+    form.map(|form| match form {
+        InternalForm::Factors => n * n,
+        InternalForm::Shapes => n * (n + 1) / 2,
+    })
 }
 
 /// Numbers in the lane-interleaved storage of `directions` shapes of `entries` stored entries
@@ -184,7 +212,7 @@ fn compute_tube_parts(
     problem: &ReachProblem,
     grid: &TimeGrid,
     directions: &[Vector],
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
     max_threads: usize,
     storage: Storage,
 ) -> Result<ReachTube> {
@@ -197,7 +225,8 @@ fn compute_tube_parts(
     let propagator = Propagator::new(problem, grid.step())?;
     let samples = grid.samples + 1;
     let external = shape_storage_len(propagator.kernel.pattern.len(), initial.len(), samples);
-    let internal = if with_internal { shape_storage_len(n * (n + 1) / 2, initial.len(), samples) } else { 0 };
+    let internal =
+        internal_entries(n, with_internal).map_or(0, |e| shape_storage_len(e, initial.len(), samples));
     let work = tube_work(n, initial.len(), grid, with_internal);
     let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
     // On one thread the batches append their shapes in storage order; on several each writes
@@ -210,7 +239,12 @@ fn compute_tube_parts(
         centers: centre_trajectory(problem, &propagator, grid),
         good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
         external: shape_storage(storage.external, external),
-        internal: if with_internal { shape_storage(storage.internal, internal) } else { Vec::new() },
+        internal: if with_internal.is_some() {
+            shape_storage(storage.internal, internal)
+        } else {
+            Vec::new()
+        },
+        internal_form: with_internal,
         initial_shape: problem.initial.shape().clone(),
         propagator,
     };
@@ -266,9 +300,9 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 const PARALLEL_MIN_WORK: usize = 400_000;
 
 /// The work of a tube in the unit of [`PARALLEL_MIN_WORK`].
-fn tube_work(n: usize, directions: usize, grid: &TimeGrid, with_internal: bool) -> usize {
+fn tube_work(n: usize, directions: usize, grid: &TimeGrid, with_internal: Option<InternalForm>) -> usize {
     let stored = directions * (grid.samples + 1) * n * (n + 1) / 2;
-    stored * if with_internal { INTERNAL_WORK } else { 1 }
+    stored * if with_internal.is_some() { INTERNAL_WORK } else { 1 }
 }
 
 /// How much more a stored number costs with the internal recursion than without (the
@@ -283,18 +317,18 @@ fn propagate_all(
     tube: &mut ReachTube,
     problem: &ReachProblem,
     initial: &[Vector],
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
     Run { threads, isa }: Run,
 ) -> bool {
     let (n, samples) = (tube.n, tube.grid.samples + 1);
     let p = &tube.propagator;
-    let (na, np) = (p.kernel.pattern.len(), p.kernel.packing.len());
+    let (na, ni) = (p.kernel.pattern.len(), tube.stored_entries(ShapeKind::Internal));
     let grid = &tube.grid;
     let outputs = tube
         .good_curves
         .chunks_mut(LANES * samples * n)
         .zip(chunks_or_empty(&mut tube.external, LANES * samples * na, initial.len().div_ceil(LANES)))
-        .zip(chunks_or_empty(&mut tube.internal, LANES * samples * np, initial.len().div_ceil(LANES)));
+        .zip(chunks_or_empty(&mut tube.internal, LANES * samples * ni, initial.len().div_ceil(LANES)));
     let jobs: Vec<_> = initial
         .chunks(LANES)
         .zip(outputs)
@@ -318,7 +352,7 @@ fn propagate_in_turn(
     tube: &mut ReachTube,
     problem: &ReachProblem,
     initial: &[Vector],
-    with_internal: bool,
+    with_internal: Option<InternalForm>,
     isa: Isa,
 ) -> bool {
     let (n, samples) = (tube.n, tube.grid.samples + 1);
@@ -477,16 +511,17 @@ impl ReachTube {
         ((d / LANES * self.sample_count() + k) * block, d % LANES)
     }
 
-    /// Entries stored per shape of `kind`: the external pattern's, or every packed entry.
+    /// Entries stored per shape of `kind`: the external pattern's; the `n^2` of a factor or the
+    /// `np` of a packed internal shape.
     pub fn stored_entries(&self, kind: ShapeKind) -> usize {
         match kind {
             ShapeKind::External => self.propagator.kernel.pattern.len(),
-            ShapeKind::Internal => self.propagator.kernel.packing.len(),
+            ShapeKind::Internal => internal_entries(self.n, self.internal_form).unwrap_or(0),
         }
     }
 
-    /// The slot of packed entry `e` in a stored shape of `kind` ([`ABSENT`] for a structural
-    /// zero of the external pattern, which is not stored).
+    /// The slot of packed entry `e` in a packed block of `kind` ([`Self::packed_block`];
+    /// [`ABSENT`] for a structural zero of the external pattern, which is not stored).
     pub fn slot(&self, kind: ShapeKind, e: usize) -> usize {
         match kind {
             ShapeKind::External => self.propagator.kernel.pattern.slots[e],
@@ -504,8 +539,8 @@ impl ReachTube {
         slots
     }
 
-    /// For each entry of a full column-major `n x n` matrix, its slot in a stored shape of
-    /// `kind` ([`ABSENT`]: a zero).
+    /// For each entry of a full column-major `n x n` matrix, its slot in a packed block of
+    /// `kind` ([`Self::packed_block`]; [`ABSENT`]: a zero).
     pub fn full_slots(&self, kind: ShapeKind) -> Vec<usize> {
         self.slots_of(kind, &self.propagator.kernel.packing.full_to_packed)
     }
@@ -534,14 +569,6 @@ impl ReachTube {
         }
     }
 
-    /// The lane blocks of sample `k` (`[stored entry][LANES]`, see [`ReachTube`]), one per batch of
-    /// [`LANES`] directions, in order, with how many of the block's lanes are directions (the
-    /// others repeat the last one).
-    pub fn lane_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = (&[f64], usize)> + '_ {
-        let count = self.direction_count;
-        self.sample_blocks(kind, k).enumerate().map(move |(b, block)| (block, (count - b * LANES).min(LANES)))
-    }
-
     /// The external shapes' lane blocks of sample `k`, for the kernels' per-sample passes.
     pub fn external_sample_blocks(&self, k: usize) -> SampleBlocks<'_> {
         let block = self.stored_entries(ShapeKind::External) * LANES;
@@ -553,25 +580,43 @@ impl ReachTube {
         }
     }
 
-    /// The lane blocks of sample `k`, one per batch of [`LANES`] directions, in order.
-    fn sample_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = &[f64]> + '_ {
+    /// The stored lane block of batch `b` at sample `k` (`[stored entry][LANES]`).
+    fn stored_block(&self, kind: ShapeKind, b: usize, k: usize) -> &[f64] {
         let block = self.stored_entries(kind) * LANES;
-        let storage = self.storage(kind);
-        (0..self.direction_count.div_ceil(LANES)).map(move |b| {
-            let start = (b * self.sample_count() + k) * block;
-            &storage[start..start + block]
-        })
+        &self.storage(kind)[(b * self.sample_count() + k) * block..][..block]
+    }
+
+    /// The packed lane block of batch `b` at sample `k` (`[slot][LANES]`, [`Self::slot`]): the
+    /// stored one, or for internal shapes kept as factors `M M'` formed from them (the bits of
+    /// [`InternalForm::Shapes`]).
+    pub fn packed_block(&self, kind: ShapeKind, b: usize, k: usize) -> Cow<'_, [f64]> {
+        let stored = self.stored_block(kind, b, k);
+        match (kind, self.internal_form) {
+            (ShapeKind::External, _) | (ShapeKind::Internal, Some(InternalForm::Shapes) | None) => {
+                Cow::Borrowed(stored)
+            }
+            (ShapeKind::Internal, Some(InternalForm::Factors)) => {
+                let packing = &self.propagator.kernel.packing;
+                let mut gram = vec![0.0; packing.len() * LANES];
+                packing.gram(&mut gram, stored);
+                Cow::Owned(gram)
+            }
+        }
+    }
+
+    /// The packed lane blocks of sample `k`, one per batch of [`LANES`] directions, in order.
+    fn sample_blocks(&self, kind: ShapeKind, k: usize) -> impl Iterator<Item = Cow<'_, [f64]>> + '_ {
+        (0..self.direction_count.div_ceil(LANES)).map(move |b| self.packed_block(kind, b, k))
     }
 
     /// The packed shape of direction `d` at sample `k` (a copy: the storage interleaves lanes).
     pub fn packed_shape(&self, kind: ShapeKind, d: usize, k: usize) -> Vec<f64> {
-        let (start, lane) = self.shape_lanes(kind, d, k);
-        let storage = self.storage(kind);
+        let (block, lane) = (self.packed_block(kind, d / LANES, k), d % LANES);
         let mut shape = vec![0.0; self.propagator.kernel.packing.len()];
         for (e, x) in shape.iter_mut().enumerate() {
             let s = self.slot(kind, e);
             if s != ABSENT {
-                *x = storage[start + s * LANES + lane];
+                *x = block[s * LANES + lane];
             }
         }
         shape
@@ -593,7 +638,6 @@ impl ReachTube {
             return;
         }
         let (nn, samples, max_samples) = (self.n * self.n, self.sample_count(), max_samples.max(1));
-        let block = self.stored_entries(kind) * LANES;
         let positions = self.full_slots(kind);
         let mut runs = vec![0.0; LANES * max_samples * nn];
         for b in 0..self.direction_count.div_ceil(LANES) {
@@ -601,7 +645,7 @@ impl ReachTube {
             for k0 in (0..samples).step_by(max_samples) {
                 let count = (samples - k0).min(max_samples);
                 for (j, k) in (k0..k0 + count).enumerate() {
-                    let values = &storage[(b * samples + k) * block..][..block];
+                    let values = self.packed_block(kind, b, k);
                     for t in 0..lanes {
                         let shape = &mut runs[(t * max_samples + j) * nn..][..nn];
                         for (o, &s) in shape.iter_mut().zip(&positions) {
@@ -628,12 +672,10 @@ impl ReachTube {
         // A batch at a time into a buffer, block by block (every block read once), then its
         // directions appended in order: the output is never zeroed first.
         let mut batch = vec![0.0; LANES * samples * nn];
-        let storage = self.storage(kind);
-        let block_len = self.stored_entries(kind) * LANES;
         for b in 0..self.direction_count.div_ceil(LANES) {
             let lanes = (self.direction_count - b * LANES).min(LANES);
             for k in 0..samples {
-                let block = &storage[(b * samples + k) * block_len..][..block_len];
+                let block = self.packed_block(kind, b, k);
                 for t in 0..lanes {
                     let shape = &mut batch[(t * samples + k) * nn..][..nn];
                     for (o, &s) in shape.iter_mut().zip(&positions) {
@@ -669,10 +711,9 @@ impl ReachTube {
     /// `l' X l` for the shape of direction `d` at sample `k` (no copy; the bits of
     /// [`super::lanes::packed_quad_form`] on the packed shape).
     fn quad_form(&self, kind: ShapeKind, d: usize, k: usize, l: &Vector) -> f64 {
-        let (start, lane) = self.shape_lanes(kind, d, k);
-        let storage = self.storage(kind);
+        let (block, lane) = (self.packed_block(kind, d / LANES, k), d % LANES);
         self.with_products_of(kind, l, |products| {
-            products.iter().map(|&(s, p)| storage[start + s * LANES + lane] * p).sum()
+            products.iter().map(|&(s, p)| block[s * LANES + lane] * p).sum()
         })
     }
 
@@ -687,7 +728,7 @@ impl ReachTube {
         self.with_products_of(kind, l, |products| {
             let mut forms = Vec::with_capacity(self.direction_count.div_ceil(LANES) * LANES);
             for block in self.sample_blocks(kind, k) {
-                forms.extend_from_slice(&block_sparse_forms(block, products));
+                forms.extend_from_slice(&block_sparse_forms(&block, products));
             }
             forms.truncate(self.direction_count);
             forms
@@ -788,7 +829,7 @@ impl ReachTube {
         let (least, d) = self.with_products_of(ShapeKind::External, l, |products| {
             let mut best = (f64::INFINITY, 0);
             for (b, block) in self.sample_blocks(ShapeKind::External, k).enumerate() {
-                let forms = block_sparse_forms(block, products);
+                let forms = block_sparse_forms(&block, products);
                 let lanes = (self.direction_count - b * LANES).min(LANES);
                 for (t, &q) in forms[..lanes].iter().enumerate() {
                     if q < best.0 {
@@ -855,6 +896,9 @@ mod tests {
     use crate::scenario::{parse_scenario, prepare};
     use reachguard_kernels::lanes::packed_quad_form;
 
+    /// Every way of keeping (or not) the internal approximations.
+    const FORMS: [Option<InternalForm>; 3] = [Some(InternalForm::Factors), Some(InternalForm::Shapes), None];
+
     #[test]
     fn outer_only_tubes_have_the_same_externals_and_no_internals() {
         let mut s = parse_scenario(include_str!("../../scenarios/fixedwing-pair.json")).unwrap();
@@ -866,7 +910,9 @@ mod tests {
         assert_eq!(outer.external, full.external);
         assert_eq!(outer.good_curves, full.good_curves);
         assert!(outer.internal.is_empty());
-        assert_eq!(full.internal.len(), full.external.len());
+        // The internal shapes as their `n x n` factors.
+        let samples = prepared.grid.samples + 1;
+        assert_eq!(full.internal.len(), shape_storage_len(full.n * full.n, a.directions.len(), samples));
     }
 
     #[test]
@@ -877,7 +923,7 @@ mod tests {
         // Three jobs on two threads: one thread computes two tubes, and the order is restored.
         let jobs: Vec<TubeJob<'_>> =
             [a, b, a].iter().map(|x| (&x.problem, x.directions.as_slice())).collect();
-        for with_internal in [true, false] {
+        for with_internal in FORMS {
             let together = compute_tubes(&jobs, &prepared.grid, with_internal).unwrap();
             for (tube, &(problem, directions)) in together.iter().zip(&jobs) {
                 let alone = compute_tube_parts(
@@ -896,7 +942,7 @@ mod tests {
         let mut bad = prepared.aircraft[1].directions.clone();
         bad[0] = Vector::zeros(bad[0].len());
         let jobs = [jobs[0], (&b.problem, bad.as_slice())];
-        let e = compute_tubes(&jobs, &prepared.grid, true).unwrap_err();
+        let e = compute_tubes(&jobs, &prepared.grid, Some(InternalForm::Factors)).unwrap_err();
         assert_eq!(e.path, "directions[0]");
     }
 
@@ -910,7 +956,7 @@ mod tests {
         let jobs: Vec<TubeJob<'_>> =
             quadrotor.aircraft.iter().map(|x| (&x.problem, x.directions.as_slice())).collect();
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        for with_internal in [true, false] {
+        for with_internal in FORMS {
             let fresh = compute_tubes(&jobs, &quadrotor.grid, with_internal).unwrap();
             // Old tubes of other sizes (smaller, larger, with and without internals), their
             // numbers spoilt: nothing of them may show through.
@@ -951,7 +997,8 @@ mod tests {
             t.external.fill(0.0);
             t.internal.fill(0.0);
             t.good_curves.fill(0.0);
-            assert!(propagate_all(&mut t, &a.problem, &unit, true, Run { threads, isa: Isa::detected() }));
+            let run = Run { threads, isa: Isa::detected() };
+            assert!(propagate_all(&mut t, &a.problem, &unit, tube.internal_form, run));
             t
         };
         let (one, three) = (on(1), on(3));
@@ -963,7 +1010,7 @@ mod tests {
         appended.external = emptied(std::mem::take(&mut appended.external), three.external.len());
         appended.internal = emptied(std::mem::take(&mut appended.internal), three.internal.len());
         appended.good_curves.fill(0.0);
-        assert!(propagate_in_turn(&mut appended, &a.problem, &unit, true, Isa::detected()));
+        assert!(propagate_in_turn(&mut appended, &a.problem, &unit, tube.internal_form, Isa::detected()));
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&appended.external), bits(&three.external));
         assert_eq!(bits(&appended.internal), bits(&three.internal));
@@ -979,8 +1026,9 @@ mod tests {
             let mut s = parse_scenario(text).unwrap();
             s.samples = 60;
             let prepared = prepare(&s).unwrap();
-            for a in &prepared.aircraft {
-                let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
+            for (a, form) in prepared.aircraft.iter().zip([InternalForm::Factors, InternalForm::Shapes]) {
+                let jobs = [(&a.problem, a.directions.as_slice())];
+                let tube = compute_tubes(&jobs, &prepared.grid, Some(form)).unwrap().remove(0);
                 let unit: Vec<Vector> =
                     a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
                 let with = |isa: Isa| {
@@ -988,7 +1036,7 @@ mod tests {
                     for v in [&mut t.external, &mut t.internal, &mut t.good_curves] {
                         v.fill(0.0);
                     }
-                    assert!(propagate_all(&mut t, &a.problem, &unit, true, Run { threads: 1, isa }));
+                    assert!(propagate_all(&mut t, &a.problem, &unit, Some(form), Run { threads: 1, isa }));
                     [t.external, t.internal, t.good_curves]
                 };
                 let bits =
@@ -1023,7 +1071,7 @@ mod tests {
         dense.external = vec![f64::NAN; shape_storage_len(k.packing.len(), tube.direction_count, samples)];
         assert!(dense.external.len() > tube.external.len());
         let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
-        assert!(propagate_all(&mut dense, &a.problem, &unit, false, Run { threads: 1, isa: Isa::Baseline }));
+        assert!(propagate_all(&mut dense, &a.problem, &unit, None, Run { threads: 1, isa: Isa::Baseline }));
         let bits = |t: &ReachTube, d, k| -> Vec<u64> {
             t.packed_shape(ShapeKind::External, d, k).iter().map(|v| v.to_bits()).collect()
         };
@@ -1057,6 +1105,47 @@ mod tests {
                 (tube.internal_half_width(d, k, &l) - crate::linalg::sqrt_quad_form(&m, &l)).abs() < 1e-12
             );
             assert_eq!(tube.external_variance(d, k, 4), x[(4, 4)]);
+        }
+    }
+
+    #[test]
+    fn internal_factors_read_as_the_shapes_formed_in_the_recursion() {
+        let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        s.samples = 12;
+        let prepared = prepare(&s).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for a in &prepared.aircraft {
+            let jobs = [(&a.problem, a.directions.as_slice())];
+            let [factors, shapes] = [InternalForm::Factors, InternalForm::Shapes]
+                .map(|form| compute_tubes(&jobs, &prepared.grid, Some(form)).unwrap().remove(0));
+            let n = factors.n;
+            assert_eq!(factors.stored_entries(ShapeKind::Internal), n * n);
+            assert_eq!(shapes.stored_entries(ShapeKind::Internal), n * (n + 1) / 2);
+            assert!(factors.internal.len() > shapes.internal.len());
+            assert_eq!(bits(&factors.external), bits(&shapes.external));
+            assert_eq!(bits(&factors.good_curves), bits(&shapes.good_curves));
+            assert_eq!(
+                bits(&factors.full_shapes(ShapeKind::Internal)),
+                bits(&shapes.full_shapes(ShapeKind::Internal))
+            );
+            for k in [0, 7, factors.sample_count() - 1] {
+                let l = Vector::from_fn(
+                    n,
+                    |i, _| if i % 4 == 1 { 0.0 } else { (i as f64 * 1.3 + k as f64).sin() },
+                );
+                assert_eq!(
+                    bits(&factors.internal_half_widths(k, &l)),
+                    bits(&shapes.internal_half_widths(k, &l))
+                );
+                for d in 0..factors.direction_count {
+                    let (f, s) = (factors.internal_packed(d, k), shapes.internal_packed(d, k));
+                    assert_eq!(bits(&f), bits(&s), "direction {d} sample {k}");
+                    assert_eq!(
+                        factors.internal_half_width(d, k, &l).to_bits(),
+                        shapes.internal_half_width(d, k, &l).to_bits()
+                    );
+                }
+            }
         }
     }
 
