@@ -1,4 +1,5 @@
-// Instructions per call of `solve` and `reach` on the quadrotor scenario, natively and in wasm,
+// Instructions per call of `solve` and `reach` on the quadrotor scenario, natively and in wasm
+// (there also `reach` with its shape arrays and the page's call; bench/wasm-call-loop.mjs),
 // counted by valgrind's cachegrind: unlike timings they repeat on this VM whatever its host is
 // doing (natively the same count to the instruction for the same build; in wasm within about
 // 0.3% for one call counted, the runs' totals varying by some hundred thousand), so two runs'
@@ -53,9 +54,12 @@ if (available.status !== 0) {
     ["solve, native, one thread", native, ["solve", scenario], solveCalls],
     ["reach, wasm in Node (`tubes: false`)", "node", [...nodeFlags, wasmLoop, "reach", scenario], reachCalls],
     ["solve, wasm in Node", "node", [...nodeFlags, wasmLoop, "solve", scenario], solveCalls],
+    ["reach, wasm in Node, with the shape arrays", "node", [...nodeFlags, wasmLoop, "reach-arrays", scenario], solveCalls],
+    ["the page's call in wasm (`tubes: false`, position-plane drawing)", "node", [...nodeFlags, wasmLoop, "page", scenario], solveCalls],
   ];
-  // The quick run counts the cheapest of each kind, so that both paths stay exercised.
-  for (const [label, command, args, calls] of quick ? [cases[0], cases[2]] : cases) {
+  // The quick run counts the cheapest of each kind and the page's call, so that the paths stay
+  // exercised.
+  for (const [label, command, args, calls] of quick ? [cases[0], cases[2], cases[5]] : cases) {
     result.counts.push(perCall(label, command, args, calls));
   }
 }

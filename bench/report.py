@@ -88,7 +88,11 @@ def counts_section(counts) -> list[str]:
         "two runs' builds where the timings may only compare their hosts. "
         "Natively `examples/call_loop.rs` on one thread (`reach`: the tubes with their internal "
         "approximations); in wasm the package under Node with TurboFan alone (`--no-liftoff "
-        "--predictable --single-threaded`; `reach` with `tubes: false` includes its summary).",
+        "--predictable --single-threaded`; `reach` with `tubes: false` includes its summary; with the "
+        "shape arrays, the default, every shape goes into a `Float64Array`; the page's call is what "
+        "its worker asks for on an edit: `tubes: false` with the position-plane drawing). Natively "
+        "a copy by glibc's `rep movsb` would count one instruction per byte, which the kernels "
+        "avoid (`reachguard_kernels::batch::ShapeSink`).",
         "",
         "| what | instructions per call | calls counted |",
         "|---|---|---|",

@@ -104,7 +104,18 @@ pub fn outline_of_shapes(centre: [f64; 2], shapes: &[Shape2], rays: &[[f64; 2]])
     let radial: Vec<Radial> = shapes.iter().map(Radial::new).collect();
     rays.iter()
         .map(|&u| {
-            let r = radial.iter().map(|m| m.extent(u)).fold(f64::INFINITY, f64::min);
+            // The root of the least square: sqrt is increasing and correctly rounded, so this
+            // is the least extent, bit for bit, for one root per ray instead of one per shape.
+            // Squares whose root is NaN (NaN, negative) are skipped, as `f64::min` skipped the
+            // roots; a plain comparison, not `f64::min`, which is a call to `fmin` in wasm.
+            let mut least = f64::INFINITY;
+            for m in &radial {
+                let e = m.squared_extent(u);
+                if e >= 0.0 && e < least {
+                    least = e;
+                }
+            }
+            let r = least.sqrt();
             [centre[0] + r * u[0], centre[1] + r * u[1]]
         })
         .collect()
@@ -129,19 +140,19 @@ impl Radial {
         Radial { a, b, d, det, scale, regular: det > 1e-14 * scale * scale }
     }
 
-    /// Largest `t` with `t u` in `E(0, M)` for unit `u`: `sqrt(det M / u' adj(M) u)` when `M` is
-    /// regular; along the segment (rank one) `sqrt(u' M u)`, elsewhere 0.
-    fn extent(&self, u: [f64; 2]) -> f64 {
+    /// The square of the largest `t` with `t u` in `E(0, M)` for unit `u`: `det M / u' adj(M) u`
+    /// when `M` is regular; along the segment (rank one) `u' M u`, elsewhere 0.
+    fn squared_extent(&self, u: [f64; 2]) -> f64 {
         let Radial { a, b, d, det, scale, regular } = *self;
         if regular {
             let adj = d * u[0] * u[0] - 2.0 * b * u[0] * u[1] + a * u[1] * u[1];
-            return (det / adj).sqrt();
+            return det / adj;
         }
         // Rank at most one: the segment spanned by the column of largest norm.
         let quad = a * u[0] * u[0] + 2.0 * b * u[0] * u[1] + d * u[1] * u[1];
         let along = quad.max(0.0) / scale.max(f64::MIN_POSITIVE);
         if along >= 1.0 - 1e-9 {
-            quad.max(0.0).sqrt()
+            quad.max(0.0)
         } else {
             0.0
         }
@@ -177,6 +188,30 @@ mod tests {
         assert!((outline[1][0] - 1.0).abs() < 1e-12 && (outline[1][1] + 2.0).abs() < 1e-12);
         let point = ellipse(0.0, 0.0, 0.0);
         assert!(outer_outline_2d(&[point], 8).unwrap().iter().all(|p| p[0] == 1.0 && p[1] == -2.0));
+    }
+
+    #[test]
+    fn the_outline_is_the_least_of_the_radial_extents_bit_for_bit() {
+        // Regular shapes, one of rank one (a segment) and one that is nothing along most rays.
+        let shapes: Vec<Shape2> = vec![
+            [4.0, 0.3, 0.3, 1.0],
+            [1.0, -0.2, -0.2, 3.5],
+            [2.0, 1.9, 1.9, 2.0],
+            [3.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0],
+        ];
+        let rays = outline_rays(97);
+        for set in [&shapes[..3], &shapes[..4], &shapes[3..4], &shapes[..]] {
+            let outline = outline_of_shapes([1.0, -2.0], set, &rays);
+            for (p, &u) in outline.iter().zip(&rays) {
+                let least = set
+                    .iter()
+                    .map(|m| Radial::new(m).squared_extent(u).sqrt())
+                    .fold(f64::INFINITY, f64::min);
+                let expected = [1.0 + least * u[0], -2.0 + least * u[1]];
+                assert_eq!(p.map(f64::to_bits), expected.map(f64::to_bits), "ray {u:?}");
+            }
+        }
     }
 
     #[test]
