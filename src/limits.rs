@@ -22,6 +22,12 @@ pub const MAX_MATRIX_ENTRY: f64 = 1e9;
 /// Largest work estimate `aircraft * directions * samples * substeps * n^3` (flops, roughly):
 /// about ten seconds natively.
 pub const MAX_WORK: f64 = 2e10;
+/// Largest number of `f64`s the tubes of a scenario store, summed over aircraft: per aircraft
+/// `directions * (samples + 1) * (n (n + 1) / 2 + n^2 + n)` (external shapes, internal factors,
+/// good curves); 800 MB. Within [`MAX_WORK`] a scenario could otherwise ask for tens of
+/// gigabytes (every aircraft at the direction and sample limits), more than a browser tab or a
+/// wasm32 module (4 GiB) can hold.
+pub const MAX_STORED_NUMBERS: f64 = 1e8;
 /// Largest scenario text accepted (bytes).
 pub const MAX_INPUT_BYTES: usize = 4 << 20;
 /// Most values of `k` in one Pareto sweep (`synthesis.paretoK`).

@@ -697,6 +697,16 @@ fn limit_cases() -> Vec<Case> {
             ErrorCode::LimitExceeded,
             "samples",
         ),
+        case(
+            // Within MAX_WORK (2 x 512 x 5000 x 10^3 = 5.1e9) but 8.4e8 stored numbers (6.8 GB).
+            "tube storage above MAX_STORED_NUMBERS",
+            mutated(|v| {
+                v["directions"]["count"] = json!(limits::MAX_DIRECTIONS);
+                v["samples"] = json!(limits::MAX_SAMPLES);
+            }),
+            ErrorCode::LimitExceeded,
+            "samples",
+        ),
     ]
 }
 

@@ -173,6 +173,24 @@ fn check_work(aircraft: &[PreparedAircraft], grid: &TimeGrid) -> Result<()> {
         )
         .at("samples"));
     }
+    let stored: f64 = aircraft
+        .iter()
+        .map(|a| {
+            let n = a.model.state_dim() as f64;
+            a.directions.len() as f64 * (grid.samples + 1) as f64 * (n * (n + 1.0) / 2.0 + n * n + n)
+        })
+        .sum();
+    if stored > limits::MAX_STORED_NUMBERS {
+        return Err(Error::new(
+            ErrorCode::LimitExceeded,
+            format!(
+                "the tubes would store directions * (samples + 1) * (n (n + 1) / 2 + n^2 + n) = {stored:.2e} \
+                 numbers, above the limit {:.0e}",
+                limits::MAX_STORED_NUMBERS
+            ),
+        )
+        .at("samples"));
+    }
     Ok(())
 }
 
