@@ -352,8 +352,9 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
 - Reach (one thread, quadrotor): the lane kernels are nearly all of it, compiled at run time
   for the widest vector instructions the CPU has (AVX2 here, AVX-512F on the last machine; the
   same bits as SSE2 and wasm). The internal recursion's step (`Phi M`, `M' l`, the reflections)
-  about a third, storing each sample (with `M M'`, 12%) another third, the external step
-  (`Phi X Phi'` on its pattern, the weights) 14%. The shapes are stored lane-interleaved, as the
+  about a third, storing each sample another third, the external step (`Phi X Phi'` on its
+  pattern, the weights) 14% (2026-12-17; since 2026-12-18 the internal shapes are kept as their
+  factors `M` and `M M'`, 18% of the one-thread instructions, is formed only where read). The shapes are stored lane-interleaved, as the
   kernels hold them (each sample a few whole-lane copies), and a tube run on one thread appends
   its storage block by block instead of zeroing it all first; what remains of the memory's cost
   is its first writes (about 9% of a one-thread full tube, as `memset` of each appended block:
@@ -362,11 +363,15 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   arithmetic rate the vector units could give. Each lane's sums keep their order too, so the
   only independent add chains are the lanes: natively 16 good curves advance at once (four
   256-bit registers; 10% faster than 8 here), in wasm 8 (16 were no faster in V8). The tubes
-  store packed shapes (2 aircraft x 32 lanes x 201 samples x 2 shapes x 55 doubles, 11.3 MB).
+  store the external shapes on their pattern and the internal ones as factors (2 aircraft x 32
+  lanes x 201 samples x (23 + 100) doubles, 12.7 MB), or packed (55 doubles) for a caller that
+  reads them all.
 - wasm: the module is built for size (opt-level "s", the kernels crate at 3, whose steps stay
   separate functions there: inlined they were larger and slower in V8) and with `simd128`. In Node `reach` includes unpacking the shapes to full matrices and copying them
   into `Float64Array`s (19 MB, V8 zero-fills them first): about a third of the call; the
-  kernels about 40%.
+  kernels about 40%. Without the arrays (`tubes: false`, what the page asks for) the kernels
+  are about three quarters: the internal step 36%, storing the samples 20%, the external step
+  16% (Node's profiler, 2026-12-18).
 - The page: the edit-to-redraw time is two web workers at once, one running `reach` with the
   drawings in the module (`tubes: false`, no shape crosses into JS), the other `certify` (outer
   tubes and the certificate); then transfer and drawing (about 10 ms). Timed after 5 untimed

@@ -204,10 +204,8 @@ mod tests {
         for set in [&shapes[..3], &shapes[..4], &shapes[3..4], &shapes[..]] {
             let outline = outline_of_shapes([1.0, -2.0], set, &rays);
             for (p, &u) in outline.iter().zip(&rays) {
-                let least = set
-                    .iter()
-                    .map(|m| Radial::new(m).squared_extent(u).sqrt())
-                    .fold(f64::INFINITY, f64::min);
+                let least =
+                    set.iter().map(|m| Radial::new(m).squared_extent(u).sqrt()).fold(f64::INFINITY, f64::min);
                 let expected = [1.0 + least * u[0], -2.0 + least * u[1]];
                 assert_eq!(p.map(f64::to_bits), expected.map(f64::to_bits), "ray {u:?}");
             }
