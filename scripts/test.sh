@@ -10,6 +10,8 @@ cargo fmt --all --check
 echo "== cargo clippy --all-targets -- -D warnings (native, and the wasm32 API and tests)"
 cargo clippy --release --workspace --all-targets -- -D warnings
 cargo clippy --release --target wasm32-unknown-unknown --lib --test wasm -- -D warnings
+echo "== cargo doc (every intra-doc link resolves)"
+RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --workspace --quiet
 echo "== cargo test --release"
 cargo test --release --workspace
 echo "== wasm-pack test --node (the core's tests on wasm32, shared bodies)"

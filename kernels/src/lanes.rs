@@ -256,7 +256,7 @@ pub fn with_nonzero_products<T>(packing: &Packing, l: &[f64], f: impl FnOnce(&[(
 }
 
 /// `f` of the products that `fill` writes into a scratch of `len` and counts (on the stack up to
-/// [`STACK_PRODUCTS`]): for products formed by a caller's own rule, e.g. on a pattern's active
+/// `STACK_PRODUCTS`): for products formed by a caller's own rule, e.g. on a pattern's active
 /// entries ([`crate::pattern::SymmetricPattern::nonzero_products_into`]).
 #[inline]
 pub fn with_product_scratch<T>(
@@ -354,7 +354,7 @@ fn clamped(x: f64) -> f64 {
 
 /// One sample's lane blocks in a tube's lane-interleaved storage: `batches` blocks of
 /// `[stored entry][LANES]`, the first at `first`, each `stride` after the previous. Entries are
-/// addressed by their slot in the block ([`SymmetricPattern::slots`]; [`ABSENT`] reads as
+/// addressed by their slot in the block ([`crate::pattern::SymmetricPattern::slots`]; [`ABSENT`] reads as
 /// zeros). Every lane holds a shape (a last batch's extra lanes repeat its last direction), so a
 /// least value over all lanes is the least over the directions.
 #[derive(Debug, Clone, Copy)]

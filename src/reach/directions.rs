@@ -26,7 +26,7 @@ static KEPT: std::sync::Mutex<Vec<Kept>> = std::sync::Mutex::new(Vec::new());
 
 /// The directions computed for `key` (the bits of everything they depend on, led by a tag of
 /// the kind of computation), by `compute` the first time. A page or a host asks for the same
-/// directions at every edit; the last [`KEPT_SETS`] sets are kept. One cache for every kind,
+/// directions at every edit; the last `KEPT_SETS` sets are kept. One cache for every kind,
 /// so that the wasm module has one copy of its code.
 pub fn kept_directions<E>(
     key: Vec<u64>,

@@ -82,7 +82,7 @@ pub type TubeJob<'a> = (&'a ReachProblem, &'a [Vector]);
 
 /// The tubes of several problems on one grid, in order (internal approximations if
 /// `with_internal`, in that form): [`compute_tube`] or [`compute_outer_tube`] of each, the same bits. When
-/// there are at least as many tubes as threads ([`worker_threads`] of their work together),
+/// there are at least as many tubes as threads (`worker_threads` of their work together),
 /// each thread computes whole tubes, so that their set-up and storage run in parallel too and
 /// every tube's memory stays with one core; else each tube is split over the threads by its
 /// batches. The first error, in job order, is returned.

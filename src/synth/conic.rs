@@ -205,7 +205,7 @@ impl ConicProgram {
         self.blocks.iter().map(|b| (b.name, b.cone, b.rows.len())).collect()
     }
 
-    /// Solves with Clarabel, trying the [`SOLVE_LADDER`] in order until one answer is solved or
+    /// Solves with Clarabel, trying the `SOLVE_LADDER` in order until one answer is solved or
     /// infeasible, and returning the best of those tried.
     pub fn solve(&self) -> Result<ConicSolution> {
         let mut best: Option<ConicSolution> = None;
