@@ -48,14 +48,14 @@ if (available.status !== 0) {
   console.log("count: valgrind is not installed: no instruction counts");
 } else {
   if (!existsSync(native)) throw new Error(`count: build ${native} first (cargo build --release --example call_loop)`);
-  const [solveCalls, reachCalls] = quick ? [1, 1] : [3, 10];
+  const [fewCalls, manyCalls] = quick ? [1, 1] : [3, 10];
   const cases = [
-    ["reach, native, one thread", native, ["reach", scenario], reachCalls],
-    ["solve, native, one thread", native, ["solve", scenario], solveCalls],
-    ["reach, wasm in Node (`tubes: false`)", "node", [...nodeFlags, wasmLoop, "reach", scenario], reachCalls],
-    ["solve, wasm in Node", "node", [...nodeFlags, wasmLoop, "solve", scenario], solveCalls],
-    ["reach, wasm in Node, with the shape arrays", "node", [...nodeFlags, wasmLoop, "reach-arrays", scenario], solveCalls],
-    ["the page's call in wasm (`tubes: false`, position-plane drawing)", "node", [...nodeFlags, wasmLoop, "page", scenario], solveCalls],
+    ["reach, native, one thread", native, ["reach", scenario], manyCalls],
+    ["solve, native, one thread", native, ["solve", scenario], fewCalls],
+    ["reach, wasm in Node (`tubes: false`)", "node", [...nodeFlags, wasmLoop, "reach", scenario], manyCalls],
+    ["solve, wasm in Node", "node", [...nodeFlags, wasmLoop, "solve", scenario], fewCalls],
+    ["reach, wasm in Node, with the shape arrays", "node", [...nodeFlags, wasmLoop, "reach-arrays", scenario], fewCalls],
+    ["the page's call in wasm (`tubes: false`, position-plane drawing)", "node", [...nodeFlags, wasmLoop, "page", scenario], fewCalls],
   ];
   // The quick run counts the cheapest of each kind and the page's call, so that the paths stay
   // exercised.

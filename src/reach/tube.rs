@@ -184,8 +184,7 @@ impl Storage {
     ) -> Self {
         let (n, samples) = (problem.state_dim(), grid.samples + 1);
         let external = shape_storage_len(n * (n + 1) / 2, directions.len(), samples);
-        let internal =
-            internal_entries(n, with_internal).map_or(0, |e| shape_storage_len(e, directions.len(), samples));
+        let internal = internal_storage_len(n, with_internal, directions.len(), samples);
         Storage {
             good_curves: emptied(self.good_curves, directions.len() * samples * n),
             external: emptied(self.external, external),
@@ -200,6 +199,11 @@ fn internal_entries(n: usize, form: Option<InternalForm>) -> Option<usize> {
         InternalForm::Factors => n * n,
         InternalForm::Shapes => n * (n + 1) / 2,
     })
+}
+
+/// [`shape_storage_len`] of the internal shapes in `form` (0 without them).
+fn internal_storage_len(n: usize, form: Option<InternalForm>, directions: usize, samples: usize) -> usize {
+    internal_entries(n, form).map_or(0, |e| shape_storage_len(e, directions, samples))
 }
 
 /// Numbers in the lane-interleaved storage of `directions` shapes of `entries` stored entries
@@ -225,8 +229,7 @@ fn compute_tube_parts(
     let propagator = Propagator::new(problem, grid.step())?;
     let samples = grid.samples + 1;
     let external = shape_storage_len(propagator.kernel.pattern.len(), initial.len(), samples);
-    let internal =
-        internal_entries(n, with_internal).map_or(0, |e| shape_storage_len(e, initial.len(), samples));
+    let internal = internal_storage_len(n, with_internal, initial.len(), samples);
     let work = tube_work(n, initial.len(), grid, with_internal);
     let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
     // On one thread the batches append their shapes in storage order; on several each writes

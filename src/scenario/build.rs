@@ -156,42 +156,32 @@ fn check_aircraft_count(s: &Scenario) -> Result<()> {
 }
 
 fn check_work(aircraft: &[PreparedAircraft], grid: &TimeGrid) -> Result<()> {
-    let work: f64 = aircraft
-        .iter()
-        .map(|a| {
-            let n = a.model.state_dim() as f64;
-            a.directions.len() as f64 * grid.total_steps() as f64 * n * n * n
-        })
-        .sum();
+    let (steps, samples) = (grid.total_steps() as f64, (grid.samples + 1) as f64);
+    let work = sum_per_direction(aircraft, |n| steps * n * n * n);
     if work > limits::MAX_WORK {
-        return Err(Error::new(
-            ErrorCode::LimitExceeded,
-            format!(
-                "the work estimate directions * samples * substeps * n^3 = {work:.2e} exceeds the limit {:.0e}",
-                limits::MAX_WORK
-            ),
-        )
-        .at("samples"));
+        return Err(limit_at_samples(format!(
+            "the work estimate directions * samples * substeps * n^3 = {work:.2e} exceeds the limit {:.0e}",
+            limits::MAX_WORK
+        )));
     }
-    let stored: f64 = aircraft
-        .iter()
-        .map(|a| {
-            let n = a.model.state_dim() as f64;
-            a.directions.len() as f64 * (grid.samples + 1) as f64 * (n * (n + 1.0) / 2.0 + n * n + n)
-        })
-        .sum();
+    let stored = sum_per_direction(aircraft, |n| samples * (n * (n + 1.0) / 2.0 + n * n + n));
     if stored > limits::MAX_STORED_NUMBERS {
-        return Err(Error::new(
-            ErrorCode::LimitExceeded,
-            format!(
-                "the tubes would store directions * (samples + 1) * (n (n + 1) / 2 + n^2 + n) = {stored:.2e} \
-                 numbers, above the limit {:.0e}",
-                limits::MAX_STORED_NUMBERS
-            ),
-        )
-        .at("samples"));
+        return Err(limit_at_samples(format!(
+            "the tubes would store directions * (samples + 1) * (n (n + 1) / 2 + n^2 + n) = {stored:.2e} \
+             numbers, above the limit {:.0e}",
+            limits::MAX_STORED_NUMBERS
+        )));
     }
     Ok(())
+}
+
+/// `sum over aircraft of directions * per_direction(n)`, `n` the state dimension.
+fn sum_per_direction(aircraft: &[PreparedAircraft], per_direction: impl Fn(f64) -> f64) -> f64 {
+    aircraft.iter().map(|a| a.directions.len() as f64 * per_direction(a.model.state_dim() as f64)).sum()
+}
+
+fn limit_at_samples(message: String) -> Error {
+    Error::new(ErrorCode::LimitExceeded, message).at("samples")
 }
 
 fn check_synthesis(s: &Scenario, aircraft: &[PreparedAircraft]) -> Result<()> {
