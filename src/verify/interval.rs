@@ -117,8 +117,21 @@ impl IntervalBound {
     /// externals (tighter; the caller computes it, with [`crate::reach::SubspaceBound`] or
     /// [`ReachTube::support_upper_bound`]).
     pub fn growth(&self, tube: &ReachTube, l: &Vector, j: usize, rigorous_half_width: Option<f64>) -> f64 {
+        self.growth_terms(tube, l, j).total(rigorous_half_width)
+    }
+
+    /// The terms of [`Self::growth`], for its value with and without the rigorous half-width
+    /// from one evaluation ([`GrowthTerms::total`]).
+    pub fn growth_terms(&self, tube: &ReachTube, l: &Vector, j: usize) -> GrowthTerms {
         let delta = self.delta;
-        let mut total = delta * l.dot(&self.trim_rate).max(0.0);
+        let mut terms = GrowthTerms {
+            head: delta * l.dot(&self.trim_rate).max(0.0),
+            first_known: false,
+            first_coefficient: 0.0,
+            first_external: 0.0,
+            first_centre: 0.0,
+            rest: Vec::with_capacity(self.order * (self.channels.len() + 1) + 2),
+        };
         // power = A'^k l; coefficient = Delta^k / k!. The buffers are reused over the orders: the
         // verifier calls this at every sample, for every candidate direction.
         let mut power = l.clone();
@@ -132,31 +145,78 @@ impl IntervalBound {
             let input_coefficient = coefficient * delta / (k + 1) as f64;
             for (c, v) in self.channels.iter().zip(&mut inputs) {
                 c.b_t.mul_slice(v.as_mut_slice(), power.as_slice());
-                total += input_coefficient * (v.dot(&c.center) + sqrt_quad_form(&c.shape, v)).max(0.0);
+                terms.add(input_coefficient * (v.dot(&c.center) + sqrt_quad_form(&c.shape, v)).max(0.0));
             }
             self.a_t.mul_slice(next.as_mut_slice(), power.as_slice());
             std::mem::swap(&mut power, &mut next);
             coefficient = input_coefficient;
             // The first-order term ("speed times step") dominates: give it the best bound (the
-            // least external support, with `precise` the rigorous per-step one too). The higher
-            // orders carry `Delta^k / k!`: any one external (each is an outer set) bounds them
-            // soundly, and the first order's tightest costs one quadratic form instead of `D`.
-            let support = if k == 0 {
+            // least external support, with the rigorous per-step one too if asked for). The
+            // higher orders carry `Delta^k / k!`: any one external (each is an outer set) bounds
+            // them soundly, and the first order's tightest costs one quadratic form instead of `D`.
+            if k == 0 {
                 let (external, d) = tube.least_external_support(&power, j);
                 tightest = d;
-                match rigorous_half_width {
-                    Some(half_width) => external.min(power.dot(&tube.centers[j]) + half_width),
-                    None => external,
-                }
+                terms.first_known = true;
+                terms.first_coefficient = coefficient;
+                terms.first_external = external;
+                terms.first_centre = power.dot(&tube.centers[j]);
             } else {
-                power.dot(&tube.centers[j]) + tube.external_half_width(tightest, j, &power)
-            };
-            total += coefficient * support.max(0.0);
+                let support = power.dot(&tube.centers[j]) + tube.external_half_width(tightest, j, &power);
+                terms.add(coefficient * support.max(0.0));
+            }
         }
         let scaled_l = l.component_mul(&self.scale).norm();
-        total += self.state_tail * scaled_l * self.scaled_radius[j];
-        total +=
-            delta * self.input_tail * scaled_l * self.channels.iter().map(|c| c.tail_weight).sum::<f64>();
+        terms.add(self.state_tail * scaled_l * self.scaled_radius[j]);
+        terms.add(
+            delta * self.input_tail * scaled_l * self.channels.iter().map(|c| c.tail_weight).sum::<f64>(),
+        );
+        terms
+    }
+}
+
+/// The terms of `growth_j(l)` ([`IntervalBound::growth_terms`]), kept so that its value with the
+/// rigorous first-order half-width and without it come from one evaluation: they differ in one
+/// term, and [`Self::total`] adds every term in the order [`IntervalBound::growth`] always has
+/// (the same bits).
+#[derive(Debug, Clone)]
+pub struct GrowthTerms {
+    /// The sum of the terms before the first-order support term (the trim rate's, and the
+    /// inputs' of order 0 if it has any).
+    head: f64,
+    /// Whether the first-order support term has been evaluated (terms go to `rest` after it).
+    first_known: bool,
+    /// `Delta`, the coefficient of the first-order support term.
+    first_coefficient: f64,
+    /// The least external support of `A' l`.
+    first_external: f64,
+    /// `<A' l, c_j>`.
+    first_centre: f64,
+    /// The terms after it, in order (higher orders, then the two tails).
+    rest: Vec<f64>,
+}
+
+impl GrowthTerms {
+    /// Adds a term: to the head until the first-order support is known, after it to the rest.
+    fn add(&mut self, term: f64) {
+        if !self.first_known {
+            self.head += term;
+        } else {
+            self.rest.push(term);
+        }
+    }
+
+    /// `growth_j(l)`, with the first-order support also bounded by `<A' l, c_j>` plus
+    /// `rigorous_half_width` if given.
+    pub fn total(&self, rigorous_half_width: Option<f64>) -> f64 {
+        let support = match rigorous_half_width {
+            Some(half_width) => self.first_external.min(self.first_centre + half_width),
+            None => self.first_external,
+        };
+        let mut total = self.head + self.first_coefficient * support.max(0.0);
+        for term in &self.rest {
+            total += term;
+        }
         total
     }
 }

@@ -30,7 +30,7 @@ use crate::reach::directions::{search_unit_direction, GaussianSteps};
 use crate::reach::parallel::{map_on_threads, thread_limit};
 use crate::reach::{ReachTube, SubspaceBound};
 use crate::scenario::PreparedAircraft;
-use interval::IntervalBound;
+use interval::{GrowthTerms, IntervalBound};
 
 use crate::reach::tube::PositionLayout;
 use crate::reach::PositionExternals;
@@ -50,6 +50,9 @@ pub struct WorldTube<'a> {
     bound: IntervalBound,
     /// Where the tube's position blocks are.
     layout: PositionLayout,
+    /// The nominal world positions, flat `[sample][position axis]` (the searches ask for them
+    /// at every candidate sample).
+    positions: Vec<f64>,
     /// The rigorous per-step bounds for position directions and for their images under `A'`
     /// (the interval bound's first order), built when first asked for: only samples that the
     /// externals do not prove need them.
@@ -67,7 +70,8 @@ impl<'a> WorldTube<'a> {
     pub fn new(aircraft: &'a PreparedAircraft, tube: &'a ReachTube) -> Self {
         let bound = IntervalBound::new(&aircraft.problem, &aircraft.model, tube);
         let layout = tube.position_layout(&aircraft.model.position_axes);
-        WorldTube { aircraft, tube, bound, layout, rigorous: OnceLock::new() }
+        let positions = world_positions(aircraft, tube);
+        WorldTube { aircraft, tube, bound, layout, positions, rigorous: OnceLock::new() }
     }
 
     fn rigorous(&self) -> &RigorousBounds {
@@ -100,22 +104,27 @@ impl<'a> WorldTube<'a> {
 
     /// The nominal (centre) position at sample `k`, world coordinates.
     pub fn position(&self, k: usize) -> Vector {
-        let model = &self.aircraft.model;
-        model.position_of(&(&self.tube.centers[k] + model.trim_at(self.tube.grid.time(k))))
+        let axes = self.aircraft.model.position_axes.len();
+        Vector::from_column_slice(&self.positions[k * axes..(k + 1) * axes])
     }
 
     /// The interval bound's `growth_k` along position direction `l_pos` (0 at the last sample),
     /// its tightest form.
     pub fn growth(&self, l_pos: &Vector, k: usize) -> f64 {
-        self.growth_with(l_pos, k, true)
+        self.growth_of(&self.growth_terms(l_pos, k), l_pos, k, true)
     }
 
-    fn growth_with(&self, l_pos: &Vector, k: usize, precise: bool) -> f64 {
-        if k + 1 >= self.tube.sample_count() {
-            return 0.0;
-        }
-        let rigorous = precise.then(|| self.rigorous_half_width(l_pos, k, true));
-        self.bound.growth(self.tube, &self.embed(l_pos), k, rigorous)
+    /// The terms of the interval bound's `growth_k` along `l_pos` (`None` at the last sample,
+    /// where it is 0), for [`Self::growth_of`] with and without the rigorous first order.
+    fn growth_terms(&self, l_pos: &Vector, k: usize) -> Option<GrowthTerms> {
+        (k + 1 < self.tube.sample_count()).then(|| self.bound.growth_terms(self.tube, &self.embed(l_pos), k))
+    }
+
+    /// `growth_k(l_pos)` from its `terms`, the first order bounded by the rigorous per-step bound
+    /// too if `precise`.
+    fn growth_of(&self, terms: &Option<GrowthTerms>, l_pos: &Vector, k: usize, precise: bool) -> f64 {
+        let Some(terms) = terms else { return 0.0 };
+        terms.total(precise.then(|| self.rigorous_half_width(l_pos, k, true)))
     }
 
     fn trim_support(&self, l: &Vector, k: usize) -> f64 {
@@ -145,6 +154,21 @@ impl<'a> WorldTube<'a> {
         Ellipsoid::from_parts_unchecked(e.center() + trim, e.shape().clone())
             .project(&self.aircraft.model.position_axes)
     }
+}
+
+/// `position_of(c_k + trim_at(t_k))` at every sample `k`, flat `[sample][position axis]`: entry
+/// by entry `c_k,i + (x*_i + dx*_i/dt t_k)`, the sums and products those vector operations round.
+fn world_positions(aircraft: &PreparedAircraft, tube: &ReachTube) -> Vec<f64> {
+    let model = &aircraft.model;
+    let axes = &model.position_axes;
+    let mut positions = Vec::with_capacity(tube.sample_count() * axes.len());
+    for (k, centre) in tube.centers.iter().enumerate() {
+        let t = tube.grid.time(k);
+        for &i in axes {
+            positions.push(centre[i] + (model.trim_state[i] + model.trim_rate[i] * t));
+        }
+    }
+    positions
 }
 
 /// The certificate of one pair.
@@ -278,7 +302,12 @@ fn certify_block(
         // Cheap bounds first; the rigorous per-step ones only where the cheap ones do not
         // already prove the sample and its interval.
         let (l, mut margin) = best_direction(first, second, separation, k, &guesses, steps)?;
-        let growth = |precise| first.growth_with(&l, k, precise) + second.growth_with(&(-&l), k, precise);
+        // One evaluation of each growth's terms serves the cheap and the precise form.
+        let minus_l = -&l;
+        let terms = [first.growth_terms(&l, k), second.growth_terms(&minus_l, k)];
+        let growth = |precise| {
+            first.growth_of(&terms[0], &l, k, precise) + second.growth_of(&terms[1], &minus_l, k, precise)
+        };
         let mut interval = margin - growth(false);
         if interval < 0.0 || margin < 0.0 {
             margin = margin.max(rigorous_margin(first, second, separation, k, &l));
@@ -414,6 +443,49 @@ fn unit_axis(n: usize) -> Vector {
 mod tests {
     use super::*;
     use crate::scenario::{parse_scenario, prepare};
+
+    fn quadrotor_worlds_test<T>(check: impl Fn(&[WorldTube<'_>]) -> T) -> T {
+        let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        let prepared = prepare(&s).unwrap();
+        let tubes = crate::solve::compute_outer_tubes(&prepared, &prepared.aircraft).unwrap();
+        check(&crate::solve::world_tubes(&prepared.aircraft, &tubes))
+    }
+
+    #[test]
+    fn the_stored_positions_are_the_nominal_positions_bit_for_bit() {
+        quadrotor_worlds_test(|worlds| {
+            for w in worlds {
+                let model = &w.aircraft.model;
+                for k in 0..w.tube.sample_count() {
+                    let direct =
+                        model.position_of(&(&w.tube.centers[k] + model.trim_at(w.tube.grid.time(k))));
+                    let bits = |v: &Vector| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&w.position(k)), bits(&direct), "sample {k}");
+                }
+            }
+        });
+    }
+
+    #[test]
+    fn one_evaluation_of_the_growth_terms_gives_both_forms_the_rigorous_one_never_larger() {
+        quadrotor_worlds_test(|worlds| {
+            let w = &worlds[0];
+            let last = w.tube.sample_count() - 1;
+            for (k, angle) in [(0, 0.3), (57, 1.1), (150, 2.0), (last - 1, 2.9)] {
+                let l = Vector::from_vec(vec![f64::cos(angle), f64::sin(angle), 0.2]).normalize();
+                let terms = w.growth_terms(&l, k);
+                let (cheap, precise) = (w.growth_of(&terms, &l, k, false), w.growth_of(&terms, &l, k, true));
+                let fresh = w.bound.growth(w.tube, &w.embed(&l), k, None);
+                assert_eq!(cheap.to_bits(), fresh.to_bits(), "sample {k}");
+                assert!(precise <= cheap && precise > 0.0, "sample {k}: {precise} vs {cheap}");
+                // A rigorous half-width that cannot win leaves every bit of the cheap form.
+                let terms = terms.unwrap();
+                assert_eq!(terms.total(Some(f64::INFINITY)).to_bits(), cheap.to_bits());
+            }
+            assert!(w.growth_terms(&Vector::from_vec(vec![1.0, 0.0, 0.0]), last).is_none());
+            assert_eq!(w.growth(&Vector::from_vec(vec![1.0, 0.0, 0.0]), last), 0.0);
+        });
+    }
 
     #[test]
     fn the_certificate_is_the_same_in_parallel_blocks_and_in_turn() {
