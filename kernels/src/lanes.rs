@@ -412,27 +412,6 @@ pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out:
     }
 }
 
-/// `min_d sqrt(sum_i max(0, (X_d)_ii) / (s_i s_i))` over the sample's shapes (`+inf` without
-/// blocks), each sum over `i` in order from -0.0 (`scale` holds the `s_i`, `diagonal` the slots
-/// of the diagonal entries).
-pub fn least_scaled_diagonal_root(blocks: SampleBlocks<'_>, diagonal: &[usize], scale: &[f64]) -> f64 {
-    let mut least = [f64::INFINITY; LANES];
-    for b in 0..blocks.batches {
-        let mut sums = [-0.0; LANES];
-        for (&e, &s) in diagonal.iter().zip(scale) {
-            let square = s * s;
-            for (sum, &x) in sums.iter_mut().zip(blocks.entry(b, e)) {
-                *sum += clamped(x) / square;
-            }
-        }
-        for (v, sum) in least.iter_mut().zip(sums) {
-            let root = sum.sqrt();
-            *v = if root < *v { root } else { *v };
-        }
-    }
-    lane_minimum(least)
-}
-
 /// `min_t v[t]`, pairwise (exact: a minimum does not round).
 #[inline(always)]
 fn lane_minimum(mut v: Lane) -> f64 {
@@ -621,17 +600,12 @@ mod tests {
         for (i, o) in out.iter().enumerate() {
             assert_eq!(*o, all.iter().map(|x| x[i]).fold(f64::INFINITY, f64::min));
         }
-        let scale = [2.0, 0.5];
-        let expected =
-            all.iter().map(|x| (-0.0 + x[0] / 4.0 + x[1] / 0.25).sqrt()).fold(f64::INFINITY, f64::min);
-        assert_eq!(least_scaled_diagonal_root(blocks, &[0, 1], &scale), expected);
         let none = SampleBlocks { batches: 0, ..blocks };
-        assert_eq!(least_scaled_diagonal_root(none, &[0, 1], &scale), f64::INFINITY);
+        least_clamped_diagonal(none, &[0, 1], &mut out);
+        assert_eq!(out, [f64::INFINITY; 2]);
         // An absent slot (a structural zero, not stored) reads as zeros.
         least_clamped_diagonal(blocks, &[ABSENT, 1], &mut out);
         assert_eq!(out[0].to_bits(), 0.0_f64.to_bits());
-        let expected = all.iter().map(|x| (-0.0 + 0.0 + x[1] / 0.25).sqrt()).fold(f64::INFINITY, f64::min);
-        assert_eq!(least_scaled_diagonal_root(blocks, &[ABSENT, 1], &scale), expected);
         let mut groups = Vec::new();
         gather_entries(blocks, &[1, ABSENT], &mut groups);
         assert_eq!(groups.len(), 4);

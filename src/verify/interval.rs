@@ -26,7 +26,7 @@
 use crate::dynamics::LinearizedModel;
 use crate::linalg::{sqrt_quad_form, Mat, Vector};
 use crate::reach::{ReachProblem, ReachTube};
-use reachguard_kernels::lanes::{least_clamped_diagonal, least_scaled_diagonal_root, SparseRows};
+use reachguard_kernels::lanes::{least_clamped_diagonal, SparseRows};
 
 /// Largest Taylor order `K`.
 pub const MAX_ORDER: usize = 12;
@@ -64,7 +64,8 @@ impl IntervalBound {
     /// The bound for `tube` of `problem` (deviation coordinates) on `model`'s steady trajectory.
     pub fn new(problem: &ReachProblem, model: &LinearizedModel, tube: &ReachTube) -> Self {
         let n = tube.n;
-        let scale = state_scale(tube, &least_variances(tube));
+        let least_variances = least_variances(tube);
+        let scale = state_scale(tube, &least_variances);
         let scaled_a = Mat::from_fn(n, n, |i, j| problem.a[(i, j)] * scale[j] / scale[i]);
         let delta = tube.grid.sample_step();
         let x = scaled_a.norm() * delta;
@@ -84,7 +85,7 @@ impl IntervalBound {
                 }
             })
             .collect();
-        let scaled_radius = scaled_radii(tube, &scale);
+        let scaled_radius = scaled_radii(tube, &scale, &least_variances);
         IntervalBound {
             delta,
             order,
@@ -274,15 +275,20 @@ fn state_scale(tube: &ReachTube, least_variances: &[f64]) -> Vector {
     scale.map(|s| s.max(floor))
 }
 
-/// Per sample `k`, `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + min_d sqrt(tr(D^{-1} X_d D^{-1}))`,
-/// from the externals' variances `max(X_d,ii, 0)`.
-fn scaled_radii(tube: &ReachTube, scale: &Vector) -> Vec<f64> {
-    let diagonal = tube.diagonal_slots();
+/// Per sample `k`, `max_{x in R(t_k)} |D^{-1} x| <= |D^{-1} c_k| + sqrt(sum_i v_ki / s_i^2)` with
+/// `v_ki = min_d max(X_d,ii, 0)` the least variances: the reach set lies in every external, so
+/// its `i`-th coordinate strays from `c_k,i` by at most the least of their half-widths along it
+/// (no more than any one external's whole spread, `min_d sqrt(tr(D^{-1} X_d D^{-1}))`, and no
+/// second pass over the shapes). `+inf` variances (a tube without directions) count as 0.
+fn scaled_radii(tube: &ReachTube, scale: &Vector, least_variances: &[f64]) -> Vec<f64> {
+    let n = tube.n;
     (0..tube.sample_count())
         .map(|k| {
-            let spread =
-                least_scaled_diagonal_root(tube.external_sample_blocks(k), &diagonal, scale.as_slice());
-            let spread = if spread.is_finite() { spread } else { 0.0 };
+            let mut spread = -0.0;
+            for i in 0..n {
+                spread += least_variances[k * n + i] / (scale[i] * scale[i]);
+            }
+            let spread = if spread.is_finite() { spread.sqrt() } else { 0.0 };
             tube.centers[k].component_div(scale).norm() + spread
         })
         .collect()
@@ -304,5 +310,33 @@ mod tests {
                 assert!((t - expected).abs() <= 1e-12 * x.exp(), "x {x} order {order}: {t} vs {expected}");
             }
         }
+    }
+
+    /// The scaled radius from the least variances: never above the bound of any one external
+    /// (the previous form, `min_d sqrt(tr(D^{-1} X_d D^{-1}))`), never below the centre's part.
+    #[test]
+    fn the_scaled_radius_is_within_the_single_external_bound() {
+        use crate::scenario::{parse_scenario, prepare};
+        let s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        let prepared = prepare(&s).unwrap();
+        let a = &prepared.aircraft[0];
+        let tube = &crate::solve::compute_outer_tubes(&prepared, &prepared.aircraft).unwrap()[0];
+        let bound = IntervalBound::new(&a.problem, &a.model, tube);
+        let mut tighter = 0;
+        for k in 0..tube.sample_count() {
+            let centre = tube.centers[k].component_div(&bound.scale).norm();
+            let single = (0..tube.direction_count)
+                .map(|d| {
+                    let x = tube.external_ellipsoid(d, k);
+                    let spread: f64 =
+                        (0..tube.n).map(|i| x.shape()[(i, i)].max(0.0) / bound.scale[i].powi(2)).sum();
+                    spread.sqrt()
+                })
+                .fold(f64::INFINITY, f64::min);
+            let radius = bound.scaled_radius[k];
+            assert!(radius >= centre && radius <= centre + single * (1.0 + 1e-12), "sample {k}");
+            tighter += usize::from(radius < centre + single * (1.0 - 1e-9));
+        }
+        assert!(tighter > 0, "the least variances should beat one external at some sample");
     }
 }
