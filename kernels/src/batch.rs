@@ -81,7 +81,7 @@ struct Batch {
     /// `M_k M_k'`, packed, at the samples (kept as [`InternalForm::Shapes`] only).
     gram: Vec<Lane>,
     /// Weights of the input parts of the external sum (scratch).
-    part_weights: Vec<[Option<f64>; LANES]>,
+    part_weights: Vec<Option<Lane>>,
     /// Zero while every stored value is finite (`v * 0` is NaN for an infinite or NaN `v`).
     probe: Lane,
 }
@@ -279,40 +279,51 @@ fn external_step(p: &StepMatrices, b: &mut Batch) {
     p.sandwich.apply(&mut b.y, &b.x, &mut b.t);
     let q_y = lane_quad_form(&b.y, &b.ll);
     let size = p.pattern.size(&b.y);
-    let a_y: [Option<f64>; LANES] =
-        std::array::from_fn(|t| (size[t] != 0.0).then(|| q_y[t].sqrt().max(p.weight_floor * size[t].sqrt())));
+    // Every weight and coefficient lane by lane and without branches (a part with an exactly
+    // zero shape is dropped by a select), so that they stay in vector registers for the pass
+    // over `X`; with `Option`s per lane they were scalars and so was that pass (4% of `solve`).
+    let has_y: [bool; LANES] = std::array::from_fn(|t| size[t] != 0.0);
+    let a_y: Lane = std::array::from_fn(|t| q_y[t].sqrt().max(p.weight_floor * size[t].sqrt()));
+    // `sum a` as `Iterator::sum` adds the weights present: from -0.0, in order.
+    let mut total: Lane = std::array::from_fn(|t| if has_y[t] { -0.0 + a_y[t] } else { -0.0 });
     b.part_weights.clear();
     for (w, floor) in p.outer_active.iter().zip(&p.outer_floors) {
         let q = lane_quad_form_shared(w, &b.ll);
-        b.part_weights.push(std::array::from_fn(|t| floor.map(|f| q[t].sqrt().max(f))));
+        // An exactly zero part (no floor) has no weight in any lane.
+        let a: Option<Lane> = floor.map(|f| std::array::from_fn(|t| q[t].sqrt().max(f)));
+        if let Some(a) = &a {
+            for t in 0..LANES {
+                total[t] += a[t];
+            }
+        }
+        b.part_weights.push(a);
     }
-    let total: Lane =
-        std::array::from_fn(|t| a_y[t].into_iter().chain(b.part_weights.iter().filter_map(|a| a[t])).sum());
-    let coefficient =
-        |a: &[Option<f64>; LANES]| -> Lane { std::array::from_fn(|t| a[t].map_or(0.0, |a| total[t] / a)) };
-    let c_y = coefficient(&a_y);
+    let c_y: Lane = std::array::from_fn(|t| if has_y[t] { total[t] / a_y[t] } else { 0.0 });
+    let coefficient = |a: &Option<Lane>| -> Lane {
+        match a {
+            Some(a) => std::array::from_fn(|t| total[t] / a[t]),
+            None => ZERO,
+        }
+    };
     match (p.outer_active.as_slice(), b.part_weights.as_slice()) {
         // One input channel (no disturbance): one pass over X.
         ([w], [a_w]) => {
             let c_w = coefficient(a_w);
             for ((x, y), &w) in b.x.iter_mut().zip(&b.y).zip(w) {
-                for t in 0..LANES {
-                    x[t] = c_y[t] * y[t] + c_w[t] * w;
-                }
+                let y = *y;
+                *x = std::array::from_fn(|t| c_y[t] * y[t] + c_w[t] * w);
             }
         }
         (parts, weights) => {
             for (x, y) in b.x.iter_mut().zip(&b.y) {
-                for t in 0..LANES {
-                    x[t] = c_y[t] * y[t];
-                }
+                let y = *y;
+                *x = std::array::from_fn(|t| c_y[t] * y[t]);
             }
             for (w, a) in parts.iter().zip(weights) {
                 let c = coefficient(a);
                 for (x, &w) in b.x.iter_mut().zip(w) {
-                    for t in 0..LANES {
-                        x[t] += c[t] * w;
-                    }
+                    let old = *x;
+                    *x = std::array::from_fn(|t| old[t] + c[t] * w);
                 }
             }
         }

@@ -445,18 +445,22 @@ pub fn block_sparse_forms(block: &[f64], products: &[(usize, f64)]) -> Lane {
 /// order (the bits of a [`dot`]); `+inf` for no group (and for an empty `ll`, where the
 /// groups cannot say how many shapes there are: callers handle `0 x 0` shapes themselves).
 pub fn least_lane_form(groups: &[Lane], ll: &[f64]) -> f64 {
-    let mut least = f64::INFINITY;
     if ll.is_empty() {
-        return least;
+        return f64::INFINITY;
     }
+    // Lane by lane across the groups, then across the lanes: no comparison waits on the
+    // previous one (a minimum does not round, so the order does not change it).
+    let mut least = [f64::INFINITY; LANES];
     for group in groups.chunks_exact(ll.len()) {
         let mut q = ZERO;
         for (x, &p) in group.iter().zip(ll) {
             mul_add(&mut q, p, x);
         }
-        least = q.iter().fold(least, |m, &v| if v < m { v } else { m });
+        for (m, &v) in least.iter_mut().zip(&q) {
+            *m = if v < *m { v } else { *m };
+        }
     }
-    least
+    lane_minimum(least)
 }
 
 /// Copies lane `t` of a packed lane matrix into a full column-major `n x n` slice.
