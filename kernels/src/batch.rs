@@ -410,21 +410,26 @@ fn lane_norm(v: &[Lane]) -> Lane {
 fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lane {
     let from_norm = lane_norm(from);
     for ((w, f), o) in w.iter_mut().zip(from).zip(to) {
-        for t in 0..LANES {
-            w[t] = f[t] / from_norm[t] + (-1.0 / to_norm[t]) * o[t];
-        }
+        // From copies: stores into `w` that might (for LLVM) alias the loads kept this scalar.
+        let (f, o) = (*f, *o);
+        *w = std::array::from_fn(|t| f[t] / from_norm[t] + (-1.0 / to_norm[t]) * o[t]);
     }
     let ww = lane_norm(w).map(|v| v * v);
-    let mut coef = ZERO;
-    for t in 0..LANES {
+    // Whole-lane selects with non-short-circuiting `&`: a branch per lane kept this scalar. A
+    // usable lane's coefficient is not zero (`0 < w'w <= 4`), so it also tells which lanes keep `w`.
+    let coef: Lane = std::array::from_fn(|t| {
         let (nf, nt) = (from_norm[t], to_norm[t]);
         let usable =
-            nf > 0.0 && nt > 0.0 && nf.is_finite() && nt.is_finite() && ww[t] > f64::EPSILON * f64::EPSILON;
+            (nf > 0.0) & (nt > 0.0) & nf.is_finite() & nt.is_finite() & (ww[t] > f64::EPSILON * f64::EPSILON);
         if usable {
-            coef[t] = -2.0 / ww[t];
+            -2.0 / ww[t]
         } else {
-            w.iter_mut().for_each(|w| w[t] = 0.0);
+            0.0
         }
+    });
+    for w in w.iter_mut() {
+        let old = *w;
+        *w = std::array::from_fn(|t| if coef[t] != 0.0 { old[t] } else { 0.0 });
     }
     coef
 }
