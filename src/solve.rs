@@ -34,7 +34,7 @@ use crate::synth::two_stage::{
     YieldingSupport,
 };
 use crate::synth::{SolveStatus, StageOutcome, StageProblem, SupportData};
-use crate::verify::{certify_pair, Hint, PairCertificate, WorldTube};
+use crate::verify::{certify_pair, Hint, PairCertificate, SharedPowers, WorldTube};
 
 /// Factor applied to `k` after a failed attempt.
 pub const K_DECREASE: f64 = 0.25;
@@ -238,8 +238,18 @@ pub fn certify(
 
 /// Every aircraft's tube in world coordinates with its interval bound, one aircraft per thread.
 pub fn world_tubes<'a>(aircraft: &'a [PreparedAircraft], tubes: &'a [ReachTube]) -> Vec<WorldTube<'a>> {
-    let pairs: Vec<_> = aircraft.iter().zip(tubes).collect();
-    map_on_threads(pairs, thread_limit(), |(a, t)| WorldTube::new(a, t))
+    world_tubes_sharing(aircraft, tubes, &[])
+}
+
+/// [`world_tubes`] whose rigorous bounds share each aircraft's powers in `shared` (one per
+/// aircraft, in order; none past its end) with its other tubes: the same bits.
+fn world_tubes_sharing<'a>(
+    aircraft: &'a [PreparedAircraft],
+    tubes: &'a [ReachTube],
+    shared: &'a [SharedPowers],
+) -> Vec<WorldTube<'a>> {
+    let jobs: Vec<_> = aircraft.iter().zip(tubes).enumerate().collect();
+    map_on_threads(jobs, thread_limit(), |(i, (a, t))| WorldTube::sharing(a, t, shared.get(i)))
 }
 
 /// [`certify`] of tubes already in world coordinates.
@@ -521,7 +531,12 @@ struct Round {
 /// Runs the rounds of one attempt at `k`: synthesise, verify, add the failures, repeat. Each
 /// round's tubes are computed in the memory of the last round's (the first round's in that of
 /// the `spare` ones), B's while Part II is solved.
-fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Result<Round> {
+fn attempt(
+    planner: &mut Planner<'_>,
+    k: f64,
+    mut spare: Vec<ReachTube>,
+    shared: &[SharedPowers],
+) -> Result<Round> {
     let prepared = planner.prepared;
     let separation = prepared.scenario.separation;
     let (yielding, other) = (planner.encounter.yielding, planner.encounter.other);
@@ -552,7 +567,7 @@ fn attempt(planner: &mut Planner<'_>, k: f64, mut spare: Vec<ReachTube>) -> Resu
         };
         let a_tube = outer_tube_in(prepared, &finals[other], old_a)?;
         let tubes = if yielding == 0 { vec![b_tube, a_tube] } else { vec![a_tube, b_tube] };
-        let worlds = world_tubes(finals, &tubes);
+        let worlds = world_tubes_sharing(finals, &tubes, shared);
         let certificate = certify_worlds(&worlds, separation, &planner.hints())?;
         let before = planner.constraints.iter().map(|c| c.allowance).collect::<Vec<_>>();
         planner.update_allowances(&worlds);
@@ -608,8 +623,11 @@ pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> R
     // The initial certificate is only reported, never read by the planning: natively the two run
     // at once (the certificate of the unseparated sets, whose failing samples the verifier
     // searches hardest, took about a ninth of a quadrotor `solve`).
-    let (initial, plan) =
-        join(|| certify(&prepared.aircraft, &tubes, separation, &[]), || plan(prepared, &tubes));
+    // Each aircraft's rigorous-bound powers serve its initial and every round's tubes.
+    let shared: Vec<SharedPowers> = prepared.aircraft.iter().map(|_| SharedPowers::default()).collect();
+    let initial_certificate =
+        || certify_worlds(&world_tubes_sharing(&prepared.aircraft, &tubes, &shared), separation, &[]);
+    let (initial, plan) = join(initial_certificate, || plan(prepared, &tubes, &shared));
     let (initial, plan) = (initial?, plan?);
     let Plan { encounter, method, constraints, attempts, last, k, pareto } = plan;
     let Round { synthesis, certificate: final_certificate, tubes: last_tubes, .. } = last;
@@ -651,7 +669,7 @@ struct Plan {
 }
 
 /// The encounter, the attempts of the `k` schedule on the initial `tubes`, and the Pareto sweep.
-fn plan(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Result<Plan> {
+fn plan(prepared: &PreparedScenario, tubes: &[ReachTube], shared: &[SharedPowers]) -> Result<Plan> {
     let options = &prepared.scenario.synthesis;
     let encounter = find_encounter(prepared, tubes)?;
     let mut planner = Planner::new(prepared, tubes, &encounter)?;
@@ -663,7 +681,7 @@ fn plan(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Result<Plan> {
             k *= K_DECREASE;
         }
         let spare = last.take().and_then(|round| round.tubes).unwrap_or_default();
-        let round = attempt(&mut planner, k, spare)?;
+        let round = attempt(&mut planner, k, spare, shared)?;
         let certificate = round.certificate.as_ref();
         attempts.push(Attempt {
             k,

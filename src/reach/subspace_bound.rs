@@ -30,26 +30,25 @@ impl SubspaceBound {
     /// for the basis `basis` (`V`, its columns spanning the subspace). Cost
     /// `O(steps r (nnz + n r))`, `nnz` the non-zeros of `X0` and the `h W_i`.
     pub fn new(propagator: &Propagator, initial_shape: &Mat, basis: &Mat, steps: usize) -> Self {
-        let (n, r) = (basis.nrows(), basis.ncols());
+        Self::with_powers(propagator, &SubspacePowers::new(propagator, initial_shape, basis, steps))
+    }
+
+    /// The bound from `powers` computed for `propagator`'s step matrix (see
+    /// [`SubspacePowers::serves`]): only the input parts' forms are reduced here, the same bits
+    /// as [`Self::new`].
+    pub fn with_powers(propagator: &Propagator, powers: &SubspacePowers) -> Self {
+        let SubspacePowers { n, steps, ref powers_of_phi_t, ref initial, .. } = *powers;
+        let r = powers.basis.ncols();
         let packing = Packing::new(r);
-        let x0 = Nonzeros::of(initial_shape);
         let parts_of_steps: Vec<Nonzeros> = propagator.outer_parts.iter().map(Nonzeros::of).collect();
-        let np = packing.len();
-        let mut parts = Vec::with_capacity(steps * parts_of_steps.len() * np);
-        let mut initial = Vec::with_capacity((steps + 1) * np);
-        let mut scratch =
-            Reduction { u: basis.as_slice().to_vec(), next: vec![0.0; n * r], wu: vec![0.0; n * r] };
-        for j in 0..=steps {
-            scratch.reduce_into(&mut initial, &x0, &packing, n);
-            if j == steps {
-                break;
-            }
+        let mut parts = Vec::with_capacity(steps * parts_of_steps.len() * packing.len());
+        let mut wu = vec![0.0; n * r];
+        for u in powers_of_phi_t.chunks_exact((n * r).max(1)).take(steps) {
             for w in &parts_of_steps {
-                scratch.reduce_into(&mut parts, w, &packing, n);
+                reduce_into(&mut parts, &mut wu, u, w, &packing, n);
             }
-            scratch.advance(propagator, n);
         }
-        SubspaceBound { packing, channels: parts_of_steps.len(), steps, parts, initial }
+        SubspaceBound { packing, channels: parts_of_steps.len(), steps, parts, initial: initial.clone() }
     }
 
     /// Steps covered: [`Self::half_width`] takes at most this many.
@@ -94,37 +93,87 @@ impl Nonzeros {
     }
 }
 
-/// `U_j = Phi'^j V` (column-major `n x r`) and scratch.
-struct Reduction {
-    u: Vec<f64>,
-    next: Vec<f64>,
-    wu: Vec<f64>,
+/// The part of a [`SubspaceBound`] that depends on the step matrix, the initial set and the
+/// basis alone: `U_j = Phi'^j V` and the reduced initial forms `U_j' X0 U_j`. An aircraft's
+/// tubes over the planner's rounds differ only in their input sets, so the verifier computes
+/// these once per solve and each round's bound reduces only its input parts
+/// ([`SubspaceBound::with_powers`]).
+#[derive(Debug, Clone)]
+pub struct SubspacePowers {
+    n: usize,
+    steps: usize,
+    /// `U_j`, column-major `n x r`, `[j][n r]` for `j <= steps`.
+    powers_of_phi_t: Vec<f64>,
+    /// `U_j' X0 U_j`, packed, `[j][np]` for `j <= steps`.
+    initial: Vec<f64>,
+    /// What they were computed from, for [`Self::serves`].
+    phi_t: Mat,
+    initial_shape: Mat,
+    basis: Mat,
 }
 
-impl Reduction {
-    /// Appends `U' W U`, packed, to `out`.
-    fn reduce_into(&mut self, out: &mut Vec<f64>, w: &Nonzeros, packing: &Packing, n: usize) {
-        self.wu.fill(0.0);
-        for (column, wu) in self.u.chunks_exact(n).zip(self.wu.chunks_exact_mut(n)) {
-            for &(i, j, value) in &w.0 {
-                wu[i] += value * column[j];
-                if i != j {
-                    wu[j] += value * column[i];
-                }
+impl SubspacePowers {
+    /// The powers of `propagator`'s `Phi'` applied to `basis` (`V`) for `steps` steps, and the
+    /// reduced forms of `initial_shape` (`X0`) with them.
+    pub fn new(propagator: &Propagator, initial_shape: &Mat, basis: &Mat, steps: usize) -> Self {
+        let (n, r) = (basis.nrows(), basis.ncols());
+        let packing = Packing::new(r);
+        let x0 = Nonzeros::of(initial_shape);
+        let mut powers_of_phi_t = Vec::with_capacity((steps + 1) * n * r);
+        let mut initial = Vec::with_capacity((steps + 1) * packing.len());
+        let (mut u, mut next, mut wu) = (basis.as_slice().to_vec(), vec![0.0; n * r], vec![0.0; n * r]);
+        for j in 0..=steps {
+            reduce_into(&mut initial, &mut wu, &u, &x0, &packing, n);
+            powers_of_phi_t.extend_from_slice(&u);
+            if j == steps {
+                break;
             }
+            // U <- Phi' U.
+            for (u, next) in u.chunks_exact(n).zip(next.chunks_exact_mut(n)) {
+                propagator.phi_t_rows.mul_slice(next, u);
+            }
+            std::mem::swap(&mut u, &mut next);
         }
-        for &(p, q) in &packing.entries {
-            let (up, wuq) = (&self.u[p * n..(p + 1) * n], &self.wu[q * n..(q + 1) * n]);
-            out.push(up.iter().zip(wuq).map(|(a, b)| a * b).sum());
+        SubspacePowers {
+            n,
+            steps,
+            powers_of_phi_t,
+            initial,
+            phi_t: propagator.phi_t.clone(),
+            initial_shape: initial_shape.clone(),
+            basis: basis.clone(),
         }
     }
 
-    /// `U <- Phi' U`.
-    fn advance(&mut self, propagator: &Propagator, n: usize) {
-        for (u, next) in self.u.chunks_exact(n).zip(self.next.chunks_exact_mut(n)) {
-            propagator.phi_t_rows.mul_slice(next, u);
+    /// Whether these are the powers [`Self::new`] would compute for these arguments: the same
+    /// bits of `Phi'`, `X0` and `V`, and at least `steps` steps.
+    pub fn serves(&self, propagator: &Propagator, initial_shape: &Mat, basis: &Mat, steps: usize) -> bool {
+        self.steps == steps
+            && same_bits(&self.phi_t, &propagator.phi_t)
+            && same_bits(&self.initial_shape, initial_shape)
+            && same_bits(&self.basis, basis)
+    }
+}
+
+/// Whether `a` and `b` have the same shape and the same bits in every entry.
+fn same_bits(a: &Mat, b: &Mat) -> bool {
+    a.shape() == b.shape() && a.iter().zip(b.iter()).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Appends `U' W U`, packed, to `out` (`u` column-major `n x r`; `wu` scratch of its size).
+fn reduce_into(out: &mut Vec<f64>, wu: &mut [f64], u: &[f64], w: &Nonzeros, packing: &Packing, n: usize) {
+    wu.fill(0.0);
+    for (column, wu) in u.chunks_exact(n).zip(wu.chunks_exact_mut(n)) {
+        for &(i, j, value) in &w.0 {
+            wu[i] += value * column[j];
+            if i != j {
+                wu[j] += value * column[i];
+            }
         }
-        std::mem::swap(&mut self.u, &mut self.next);
+    }
+    for &(p, q) in &packing.entries {
+        let (up, wuq) = (&u[p * n..(p + 1) * n], &wu[q * n..(q + 1) * n]);
+        out.push(up.iter().zip(wuq).map(|(a, b)| a * b).sum());
     }
 }
 
@@ -133,6 +182,40 @@ mod tests {
     use super::*;
     use crate::linalg::Vector;
     use crate::scenario::{parse_scenario, prepare};
+
+    /// Powers computed for one aircraft serve another with the same step matrix and initial set
+    /// but other input sets, giving the bound [`SubspaceBound::new`] computes, bit for bit; they
+    /// do not serve another initial set or another step count.
+    #[test]
+    fn shared_powers_give_the_same_bound_and_serve_only_their_own_phi_and_x0() {
+        let mut s = parse_scenario(include_str!("../../scenarios/quadrotor-pair.json")).unwrap();
+        s.samples = 30;
+        s.aircraft[1].control_set.shape =
+            crate::scenario::MatrixSpec::Diagonal { diagonal: vec![0.02, 3e-8, 2e-8] };
+        let prepared = prepare(&s).unwrap();
+        let (a, b) = (&prepared.aircraft[0], &prepared.aircraft[1]);
+        let steps = prepared.grid.total_steps();
+        let step = prepared.grid.step();
+        let (pa, pb) =
+            (Propagator::new(&a.problem, step).unwrap(), Propagator::new(&b.problem, step).unwrap());
+        assert_ne!(pa.outer_parts, pb.outer_parts, "the test needs other input sets");
+        let n = a.problem.state_dim();
+        let axes = &a.model.position_axes;
+        let basis = Mat::from_fn(n, axes.len(), |i, c| if i == axes[c] { 1.0 } else { 0.0 });
+        let x0 = a.problem.initial.shape();
+        let powers = SubspacePowers::new(&pa, x0, &basis, steps);
+        assert!(powers.serves(&pb, b.problem.initial.shape(), &basis, steps));
+        let shared = SubspaceBound::with_powers(&pb, &powers);
+        let fresh = SubspaceBound::new(&pb, b.problem.initial.shape(), &basis, steps);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&shared.parts), bits(&fresh.parts));
+        assert_eq!(bits(&shared.initial), bits(&fresh.initial));
+        assert_eq!(shared.steps(), fresh.steps());
+        let wider = x0 * 2.0;
+        assert!(!powers.serves(&pb, &wider, &basis, steps));
+        assert!(!powers.serves(&pb, x0, &basis, steps - 1));
+        assert!(!powers.serves(&pb, x0, &(&basis * 2.0), steps));
+    }
 
     /// The reduced bound against the full one, for position directions and their images under
     /// `A'`, on both paper scenarios (the fixed-wing's has two steps per sample).

@@ -28,7 +28,7 @@ use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::{Mat, Vector};
 use crate::reach::directions::{search_unit_direction, GaussianSteps};
 use crate::reach::parallel::{map_on_threads, thread_limit};
-use crate::reach::{ReachTube, SubspaceBound};
+use crate::reach::{ReachTube, SubspaceBound, SubspacePowers};
 use crate::scenario::PreparedAircraft;
 use interval::{GrowthTerms, IntervalBound};
 
@@ -57,6 +57,8 @@ pub struct WorldTube<'a> {
     /// (the interval bound's first order), built when first asked for: only samples that the
     /// externals do not prove need them.
     rigorous: OnceLock<RigorousBounds>,
+    /// Their [`SubspacePowers`], shared with the aircraft's other tubes if given.
+    shared: Option<&'a SharedPowers>,
 }
 
 /// See [`WorldTube`]'s `rigorous`.
@@ -65,13 +67,33 @@ struct RigorousBounds {
     first_order: SubspaceBound,
 }
 
+/// The [`SubspacePowers`] of one aircraft's rigorous bounds (position directions and their
+/// images under `A'`), computed by the first of its world tubes that needs them and reused by
+/// the others ([`WorldTube::sharing`]): over the planner's rounds an aircraft's tubes differ in
+/// their input sets alone, and the powers were about half of each round's rigorous bounds.
+#[derive(Debug, Default)]
+pub struct SharedPowers {
+    position: OnceLock<SubspacePowers>,
+    first_order: OnceLock<SubspacePowers>,
+}
+
 impl<'a> WorldTube<'a> {
     /// Pairs `aircraft` with its `tube`.
     pub fn new(aircraft: &'a PreparedAircraft, tube: &'a ReachTube) -> Self {
+        Self::sharing(aircraft, tube, None)
+    }
+
+    /// [`Self::new`], its rigorous bounds built from the `shared` powers if given, where they
+    /// serve this tube ([`SubspacePowers::serves`]; the same bits as without them).
+    pub fn sharing(
+        aircraft: &'a PreparedAircraft,
+        tube: &'a ReachTube,
+        shared: Option<&'a SharedPowers>,
+    ) -> Self {
         let bound = IntervalBound::new(&aircraft.problem, &aircraft.model, tube);
         let layout = tube.position_layout(&aircraft.model.position_axes);
         let positions = world_positions(aircraft, tube);
-        WorldTube { aircraft, tube, bound, layout, positions, rigorous: OnceLock::new() }
+        WorldTube { aircraft, tube, bound, layout, positions, rigorous: OnceLock::new(), shared }
     }
 
     fn rigorous(&self) -> &RigorousBounds {
@@ -83,9 +105,21 @@ impl<'a> WorldTube<'a> {
                 self.bound.first_order_direction(&position.column(c).into_owned())[i]
             });
             let steps = tube.grid.total_steps();
-            let reduce =
-                |basis: &Mat| SubspaceBound::new(&tube.propagator, &tube.initial_shape, basis, steps);
-            RigorousBounds { position: reduce(&position), first_order: reduce(&rates) }
+            let (propagator, x0) = (&tube.propagator, &tube.initial_shape);
+            let reduce = |basis: &Mat, shared: Option<&OnceLock<SubspacePowers>>| {
+                let powers =
+                    shared.map(|cell| cell.get_or_init(|| SubspacePowers::new(propagator, x0, basis, steps)));
+                match powers {
+                    Some(powers) if powers.serves(propagator, x0, basis, steps) => {
+                        SubspaceBound::with_powers(propagator, powers)
+                    }
+                    _ => SubspaceBound::new(propagator, x0, basis, steps),
+                }
+            };
+            RigorousBounds {
+                position: reduce(&position, self.shared.map(|s| &s.position)),
+                first_order: reduce(&rates, self.shared.map(|s| &s.first_order)),
+            }
         })
     }
 
