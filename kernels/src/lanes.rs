@@ -400,6 +400,19 @@ pub fn gather_entries(blocks: SampleBlocks<'_>, at: &[usize], groups: &mut Vec<L
 /// diagonal entries (`+inf` without blocks): lane by lane across the blocks,
 /// then across the lanes, so that no comparison waits on the previous one.
 pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
+    // Natively on AVX2 where the CPU has it, as [`least_lane_form`].
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: this CPU supports AVX2, checked just above.
+        #[allow(unsafe_code)]
+        return unsafe { x86::least_clamped_diagonal_avx2(blocks, diagonal, out) };
+    }
+    least_clamped_diagonal_baseline(blocks, diagonal, out);
+}
+
+/// [`least_clamped_diagonal`] for the target's default instruction set.
+#[inline(always)]
+fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
     for (o, &e) in out.iter_mut().zip(diagonal) {
         let mut least = [f64::INFINITY; LANES];
         for b in 0..blocks.batches {
@@ -445,6 +458,36 @@ pub fn block_sparse_forms(block: &[f64], products: &[(usize, f64)]) -> Lane {
 /// order (the bits of a [`dot`]); `+inf` for no group (and for an empty `ll`, where the
 /// groups cannot say how many shapes there are: callers handle `0 x 0` shapes themselves).
 pub fn least_lane_form(groups: &[Lane], ll: &[f64]) -> f64 {
+    // The verifier's searches call this some hundred thousand times per solve: natively on AVX2
+    // where the CPU has it (four lanes per instruction instead of SSE2's two; the same bits).
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: this CPU supports AVX2, checked just above.
+        #[allow(unsafe_code)]
+        return unsafe { x86::least_lane_form_avx2(groups, ll) };
+    }
+    least_lane_form_baseline(groups, ll)
+}
+
+/// The native instruction sets' copies of the verifier's lane kernels.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{least_clamped_diagonal_baseline, least_lane_form_baseline, Lane, SampleBlocks};
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn least_lane_form_avx2(groups: &[Lane], ll: &[f64]) -> f64 {
+        least_lane_form_baseline(groups, ll)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn least_clamped_diagonal_avx2(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
+        least_clamped_diagonal_baseline(blocks, diagonal, out);
+    }
+}
+
+/// [`least_lane_form`] for the target's default instruction set.
+#[inline(always)]
+fn least_lane_form_baseline(groups: &[Lane], ll: &[f64]) -> f64 {
     if ll.is_empty() {
         return f64::INFINITY;
     }
