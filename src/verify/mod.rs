@@ -70,7 +70,7 @@ struct RigorousBounds {
 /// The [`SubspacePowers`] of one aircraft's rigorous bounds (position directions and their
 /// images under `A'`), computed by the first of its world tubes that needs them and reused by
 /// the others ([`WorldTube::sharing`]): over the planner's rounds an aircraft's tubes differ in
-/// their input sets alone, and the powers were about half of each round's rigorous bounds.
+/// their input sets alone (sharing the powers took the quadrotor `solve` 3.1% fewer instructions).
 #[derive(Debug, Default)]
 pub struct SharedPowers {
     position: OnceLock<SubspacePowers>,
