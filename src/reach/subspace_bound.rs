@@ -37,8 +37,8 @@ impl SubspaceBound {
     /// [`SubspacePowers::serves`]): only the input parts' forms are reduced here, the same bits
     /// as [`Self::new`].
     pub fn with_powers(propagator: &Propagator, powers: &SubspacePowers) -> Self {
-        let SubspacePowers { n, steps, ref powers_of_phi_t, ref initial, .. } = *powers;
-        let r = powers.basis.ncols();
+        let SubspacePowers { steps, ref powers_of_phi_t, ref initial, ref basis, .. } = *powers;
+        let (n, r) = (basis.nrows(), basis.ncols());
         let packing = Packing::new(r);
         let parts_of_steps: Vec<Nonzeros> = propagator.outer_parts.iter().map(Nonzeros::of).collect();
         let mut parts = Vec::with_capacity(steps * parts_of_steps.len() * packing.len());
@@ -100,7 +100,6 @@ impl Nonzeros {
 /// ([`SubspaceBound::with_powers`]).
 #[derive(Debug, Clone)]
 pub struct SubspacePowers {
-    n: usize,
     steps: usize,
     /// `U_j`, column-major `n x r`, `[j][n r]` for `j <= steps`.
     powers_of_phi_t: Vec<f64>,
@@ -135,7 +134,6 @@ impl SubspacePowers {
             std::mem::swap(&mut u, &mut next);
         }
         SubspacePowers {
-            n,
             steps,
             powers_of_phi_t,
             initial,
@@ -146,7 +144,7 @@ impl SubspacePowers {
     }
 
     /// Whether these are the powers [`Self::new`] would compute for these arguments: the same
-    /// bits of `Phi'`, `X0` and `V`, and at least `steps` steps.
+    /// bits of `Phi'`, `X0` and `V`, and the same number of steps.
     pub fn serves(&self, propagator: &Propagator, initial_shape: &Mat, basis: &Mat, steps: usize) -> bool {
         self.steps == steps
             && same_bits(&self.phi_t, &propagator.phi_t)
