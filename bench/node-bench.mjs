@@ -23,7 +23,7 @@ const result = {
   // into JS arrays; the difference to `reach` is the cost of those 19 MB.
   reachWithoutTubes: timeCalls(() => reach(scenario, { tubes: false }), 3, quick ? 1 : 30),
   reachWithCertificate: timeCalls(() => reach(scenario, { certificate: true }), 1, quick ? 1 : 10),
-  solve: timeCalls(() => solve(scenario), 1, quick ? 1 : 7),
+  solve: timeCalls(() => solve(scenario), quick ? 1 : 3, quick ? 1 : 30),
   wasmBytes: wasm.length,
   wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };

@@ -187,7 +187,7 @@ fn fixed(quick: bool) -> Value {
         "partOne": time_ms(if quick { 1 } else { 50 }, || stage.solve().unwrap()),
         // What `reachguard solve` and the JS `solve(scenario)` run: no internal approximations
         // of the initial tubes, which only a display needs.
-        "solve": time_ms(if quick { 1 } else { 7 }, || solve_with(&prepared, InitialTubes::Outer).unwrap()),
+        "solve": time_ms(if quick { 1 } else { 30 }, || solve_with(&prepared, InitialTubes::Outer).unwrap()),
     })
 }
 

@@ -434,12 +434,13 @@ fn reflection(w: &mut [Lane], from: &[Lane], to: &[Lane], to_norm: &Lane) -> Lan
     coef
 }
 
-/// `v` as `len` zeros, reusing its allocation when it is large enough: a tube's storage before
-/// its batches on several threads write it ([`ShapeSink::Written`]). Here, in the crate compiled
-/// for speed, `resize` becomes one fill (`memory.fill` in wasm); in reachguard's size-optimised
-/// wasm it wrote the zeros one by one.
-pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
-    v.clear();
+/// `v` with `len` numbers, reusing its allocation: the numbers it has are kept and zeros
+/// fill the rest. For a tube's storage before its batches, on several threads, write every
+/// number of it ([`ShapeSink::Written`], the good curves): a tube computed in an old tube's
+/// memory then does not zero it first (a quadrotor tube's good curves alone are 482 KB). Here,
+/// in the crate compiled for speed, `resize` becomes one fill (`memory.fill` in wasm); in
+/// reachguard's size-optimised wasm it wrote the zeros one by one.
+pub fn sized(mut v: Vec<f64>, len: usize) -> Vec<f64> {
     v.resize(len, 0.0);
     v
 }
@@ -447,7 +448,7 @@ pub fn zeroed(mut v: Vec<f64>, len: usize) -> Vec<f64> {
 /// Where a batch's shapes go, lane-interleaved `[sample][stored entry][LANES]` (see
 /// [`BatchOutput`]).
 pub enum ShapeSink<'a> {
-    /// Into this batch's part of storage already sized ([`zeroed`]). For batches run on
+    /// Into this batch's part of storage already sized ([`sized`]), every number overwritten. For batches run on
     /// several threads.
     Written(&'a mut [f64]),
     /// Appended to a vector, sample after sample: batches run in order on one thread append a

@@ -8,7 +8,7 @@
 //! tube, the union of the internals the inner tube.
 
 pub use reachguard_kernels::batch::InternalForm;
-use reachguard_kernels::batch::{propagate_batch_with, zeroed, BatchOutput, Isa, ShapeSink, Start, Steps};
+use reachguard_kernels::batch::{propagate_batch_with, sized, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
     block_sparse_forms, gather_entries, least_lane_form, unpack, with_product_scratch, with_products,
@@ -233,14 +233,15 @@ fn compute_tube_parts(
     let work = tube_work(n, initial.len(), grid, with_internal);
     let threads = worker_threads(initial.len().div_ceil(LANES), work).min(max_threads);
     // On one thread the batches append their shapes in storage order; on several each writes
-    // its own part of storage zeroed beforehand.
-    let shape_storage = |v: Vec<f64>, len: usize| if threads <= 1 { emptied(v, len) } else { zeroed(v, len) };
+    // its own part of storage sized beforehand. The good curves are always written in place.
+    // Every stored number is written, so an old tube's numbers are left to be overwritten.
+    let shape_storage = |v: Vec<f64>, len: usize| if threads <= 1 { emptied(v, len) } else { sized(v, len) };
     let mut tube = ReachTube {
         grid: *grid,
         n,
         direction_count: initial.len(),
         centers: centre_trajectory(problem, &propagator, grid),
-        good_curves: zeroed(storage.good_curves, initial.len() * samples * n),
+        good_curves: sized(storage.good_curves, initial.len() * samples * n),
         external: shape_storage(storage.external, external),
         internal: if with_internal.is_some() {
             shape_storage(storage.internal, internal)
@@ -294,13 +295,16 @@ fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) ->
 }
 
 /// Below this much work (stored numbers per kind, directions x samples x np, times
-/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all: on this 2-vCPU VM a
-/// second thread did not reliably pay for smaller tubes. The quadrotor scenario's outer tube
-/// (331,650 numbers) took 0.69 ms on one thread and 1.09 ms (0.54-1.31) on two, with the pool,
-/// in the 20:41 UTC benchmark run (the fixed-wing's, 189,630, gained: 1.49 against 0.94 ms);
-/// alternating builds gave 0.55-0.78 against 0.65-0.69 ms. Several aircraft's tubes together go
-/// to [`compute_tubes`], which runs whole tubes per thread when there are enough of them.
-const PARALLEL_MIN_WORK: usize = 400_000;
+/// [`INTERNAL_WORK`] with the internal recursion) one thread does it all. Both paper scenarios'
+/// outer tubes (quadrotor 331,650 numbers, fixed-wing 189,630) are above it: on their two
+/// batches each, two threads took 0.21-0.39 against 0.39-0.40 ms (quadrotor, in an old tube's
+/// memory) and 0.51-0.55 against 0.97-1.04 ms (fixed-wing), and `solve`, whose rounds compute
+/// them one at a time, 16.8 against 18.7-22.3 ms (quadrotor) and 25.9-28.3 against 27.6-29.8 ms
+/// (fixed-wing; medians of 150 calls, builds alternated, 2026-12-18). At 400,000, the earlier
+/// value, neither was split: measured then with fresh storage zeroed before the batches, which
+/// an old tube's memory no longer is ([`sized`]). Several aircraft's tubes together go to
+/// [`compute_tubes`], which runs whole tubes per thread when there are enough of them.
+const PARALLEL_MIN_WORK: usize = 150_000;
 
 /// The work of a tube in the unit of [`PARALLEL_MIN_WORK`].
 fn tube_work(n: usize, directions: usize, grid: &TimeGrid, with_internal: Option<InternalForm>) -> usize {
@@ -995,11 +999,12 @@ mod tests {
         let a = &prepared.aircraft[0];
         let tube = compute_tube(&a.problem, &prepared.grid, &a.directions).unwrap();
         let unit: Vec<Vector> = a.directions.iter().map(|l| checked_direction(l, tube.n).unwrap()).collect();
+        // The storage spoilt first: the batches must write every number of it (`sized`).
         let on = |threads: usize| {
             let mut t = tube.clone();
-            t.external.fill(0.0);
-            t.internal.fill(0.0);
-            t.good_curves.fill(0.0);
+            t.external.fill(f64::NAN);
+            t.internal.fill(f64::NAN);
+            t.good_curves.fill(f64::NAN);
             let run = Run { threads, isa: Isa::detected() };
             assert!(propagate_all(&mut t, &a.problem, &unit, tube.internal_form, run));
             t
@@ -1012,7 +1017,7 @@ mod tests {
         let mut appended = tube.clone();
         appended.external = emptied(std::mem::take(&mut appended.external), three.external.len());
         appended.internal = emptied(std::mem::take(&mut appended.internal), three.internal.len());
-        appended.good_curves.fill(0.0);
+        appended.good_curves.fill(f64::NAN);
         assert!(propagate_in_turn(&mut appended, &a.problem, &unit, tube.internal_form, Isa::detected()));
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&appended.external), bits(&three.external));
@@ -1037,7 +1042,7 @@ mod tests {
                 let with = |isa: Isa| {
                     let mut t = tube.clone();
                     for v in [&mut t.external, &mut t.internal, &mut t.good_curves] {
-                        v.fill(0.0);
+                        v.fill(f64::NAN);
                     }
                     assert!(propagate_all(&mut t, &a.problem, &unit, Some(form), Run { threads: 1, isa }));
                     [t.external, t.internal, t.good_curves]
