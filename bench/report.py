@@ -249,9 +249,9 @@ def et_section(et, native) -> list[str]:
         "`A`, `B`, initial and control sets, the engine's 30 initial directions (`goodCurves` at "
         "sample 0) and its sample times (`python/peers/ellipsoidal_toolbox_bench.py`, data from "
         "`reachguard reach`). Ours: the same aircraft's tube natively (`examples/bench_suite.rs`), with "
-        "the engine's default threads (a tube is split over the cores from a work of 400,000, its "
-        "stored numbers, times 3 with internals: these outer tubes, 331,650 and 189,630 numbers, run "
-        "on one thread, the full ones on both) and forced to one thread (`REACHGUARD_THREADS=1`); "
+        "the engine's default threads (a tube is split over the cores from a work of 150,000, its "
+        "stored numbers, times 3 with internals: these outer tubes, 331,650 and 189,630 numbers, and "
+        "the full ones run on both) and forced to one thread (`REACHGUARD_THREADS=1`); "
         "the peer runs on one.",
         "",
         "| scenario | peer `reach_ea` (external, all directions) | ours, external only (default threads) | ratio | ours, external only, one thread | ratio | ours, external + internal | peer `reach_ia` per direction | peer `reach_ia`, all directions |",
