@@ -477,6 +477,22 @@ impl PositionExternals {
     }
 }
 
+/// The `(position, slot)` pairs of the entries of a full matrix that a packed block stores
+/// (`slots` from [`ReachTube::full_slots`], [`ABSENT`] entries left out).
+fn present_slots(slots: &[usize]) -> Vec<(usize, usize)> {
+    slots.iter().enumerate().filter(|&(_, &s)| s != ABSENT).map(|(p, &s)| (p, s)).collect()
+}
+
+/// Lane `t` of a packed lane block as a full matrix into `shape`, at the `present` positions
+/// alone: the others, the structural zeros, must hold zeros already. In a buffer reused over
+/// the samples they are written once, not at every shape (the package's `reach` unpacks 2.4 M
+/// numbers into its arrays).
+fn unpack_lane(shape: &mut [f64], block: &[f64], present: &[(usize, usize)], t: usize) {
+    for &(p, s) in present {
+        shape[p] = block[s * LANES + t];
+    }
+}
+
 /// The least half-width from the least quadratic form (`+inf` for no shape): sqrt is
 /// increasing, so the least square root is the root of the least form.
 fn root_of_least(least: f64) -> f64 {
@@ -645,7 +661,8 @@ impl ReachTube {
             return;
         }
         let (nn, samples, max_samples) = (self.n * self.n, self.sample_count(), max_samples.max(1));
-        let positions = self.full_slots(kind);
+        let present = present_slots(&self.full_slots(kind));
+        // Zeros where the structural zeros go, never written over.
         let mut runs = vec![0.0; LANES * max_samples * nn];
         for b in 0..self.direction_count.div_ceil(LANES) {
             let lanes = (self.direction_count - b * LANES).min(LANES);
@@ -654,10 +671,7 @@ impl ReachTube {
                 for (j, k) in (k0..k0 + count).enumerate() {
                     let values = self.packed_block(kind, b, k);
                     for t in 0..lanes {
-                        let shape = &mut runs[(t * max_samples + j) * nn..][..nn];
-                        for (o, &s) in shape.iter_mut().zip(&positions) {
-                            *o = if s == ABSENT { 0.0 } else { values[s * LANES + t] };
-                        }
+                        unpack_lane(&mut runs[(t * max_samples + j) * nn..][..nn], &values, &present, t);
                     }
                 }
                 for t in 0..lanes {
@@ -674,20 +688,18 @@ impl ReachTube {
             return Vec::new();
         }
         let (nn, samples) = (self.n * self.n, self.sample_count());
-        let positions = self.full_slots(kind);
+        let present = present_slots(&self.full_slots(kind));
         let mut out = Vec::with_capacity(self.direction_count * samples * nn);
         // A batch at a time into a buffer, block by block (every block read once), then its
-        // directions appended in order: the output is never zeroed first.
+        // directions appended in order: the output is never zeroed first (the buffer is, once,
+        // for the structural zeros, which are never written over).
         let mut batch = vec![0.0; LANES * samples * nn];
         for b in 0..self.direction_count.div_ceil(LANES) {
             let lanes = (self.direction_count - b * LANES).min(LANES);
             for k in 0..samples {
                 let block = self.packed_block(kind, b, k);
                 for t in 0..lanes {
-                    let shape = &mut batch[(t * samples + k) * nn..][..nn];
-                    for (o, &s) in shape.iter_mut().zip(&positions) {
-                        *o = if s == ABSENT { 0.0 } else { block[s * LANES + t] };
-                    }
+                    unpack_lane(&mut batch[(t * samples + k) * nn..][..nn], &block, &present, t);
                 }
             }
             out.extend_from_slice(&batch[..lanes * samples * nn]);
