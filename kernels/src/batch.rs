@@ -448,8 +448,8 @@ pub fn sized(mut v: Vec<f64>, len: usize) -> Vec<f64> {
 /// Where a batch's shapes go, lane-interleaved `[sample][stored entry][LANES]` (see
 /// [`BatchOutput`]).
 pub enum ShapeSink<'a> {
-    /// Into this batch's part of storage already sized ([`sized`]), every number overwritten. For batches run on
-    /// several threads.
+    /// Into this batch's part of storage already sized ([`sized`]), every number overwritten.
+    /// For batches run on several threads.
     Written(&'a mut [f64]),
     /// Appended to a vector, sample after sample: batches run in order on one thread append a
     /// whole tube's storage without zeroing it first (which took 9-13% of a tube).
