@@ -621,6 +621,28 @@ mod tests {
         assert_eq!(dense.size(&vec![ZERO; 6])[0], 0.0);
     }
 
+    /// The verifier's lane kernels, dispatched (AVX2 where this CPU has it, else the baseline
+    /// itself), against their baseline copies, bit for bit: as the tube kernels' instruction sets
+    /// are checked in reachguard's `reach::tube` tests.
+    #[test]
+    fn the_verifier_kernels_give_the_baselines_bits_on_this_cpu() {
+        // Magnitudes over many orders, signs mixed, so that any reordering or fusing would show.
+        let value = |i: usize| ((i * 37 % 101) as f64 - 50.0) * 10f64.powi((i % 9) as i32 - 4);
+        let (np, batches) = (13, 3);
+        let ll: Vec<f64> = (0..np).map(|e| value(7 * e + 3)).collect();
+        let groups: Vec<Lane> =
+            (0..batches * np).map(|e| std::array::from_fn(|t| value(e * LANES + t))).collect();
+        assert_eq!(least_lane_form(&groups, &ll).to_bits(), least_lane_form_baseline(&groups, &ll).to_bits());
+        // Positive variances (negatives would clamp every minimum to 0, which proves nothing).
+        let storage: Vec<f64> = (0..batches * np * LANES + 5).map(|i| value(i).abs() + 1e-3).collect();
+        let blocks = SampleBlocks { storage: &storage, first: 5, stride: np * LANES, batches };
+        let diagonal = [0, 4, 9, 12];
+        let (mut dispatched, mut baseline) = ([f64::NAN; 4], [f64::NAN; 4]);
+        least_clamped_diagonal(blocks, &diagonal, &mut dispatched);
+        least_clamped_diagonal_baseline(blocks, &diagonal, &mut baseline);
+        assert_eq!(dispatched.map(f64::to_bits), baseline.map(f64::to_bits));
+    }
+
     #[test]
     fn the_sample_minima_are_the_plain_minima_over_the_shapes() {
         // Two blocks of two packed entries, 3 samples apart in the storage; NaN and negatives clamp to 0.
