@@ -185,7 +185,14 @@ impl Isa {
 
     /// The widest instruction set this CPU supports.
     pub fn detected() -> Isa {
-        Isa::ALL.into_iter().rev().find(|isa| isa.available() == *isa).unwrap_or(Isa::Baseline)
+        Isa::ALL.into_iter().rev().find(|isa| isa.is_supported()).unwrap_or(Isa::Baseline)
+    }
+
+    /// Whether this CPU supports `self` ([`Isa::Baseline`] always): the one test of the CPU's
+    /// features behind every kernel's choice, the tube kernels' and the verifier's
+    /// ([`crate::lanes::least_lane_form`], [`crate::lanes::least_clamped_diagonal`]).
+    pub fn is_supported(self) -> bool {
+        self.available() == self
     }
 
     /// `self` if this CPU supports it, else [`Isa::Baseline`].

@@ -402,7 +402,7 @@ pub fn gather_entries(blocks: SampleBlocks<'_>, at: &[usize], groups: &mut Vec<L
 pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
     // Natively on AVX2 where the CPU has it, as [`least_lane_form`].
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if crate::batch::Isa::Avx2.is_supported() {
         // SAFETY: this CPU supports AVX2, checked just above.
         #[allow(unsafe_code)]
         return unsafe { x86::least_clamped_diagonal_avx2(blocks, diagonal, out) };
@@ -461,7 +461,7 @@ pub fn least_lane_form(groups: &[Lane], ll: &[f64]) -> f64 {
     // The verifier's searches call this some hundred thousand times per solve: natively on AVX2
     // where the CPU has it (four lanes per instruction instead of SSE2's two; the same bits).
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if crate::batch::Isa::Avx2.is_supported() {
         // SAFETY: this CPU supports AVX2, checked just above.
         #[allow(unsafe_code)]
         return unsafe { x86::least_lane_form_avx2(groups, ll) };

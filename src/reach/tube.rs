@@ -1063,7 +1063,7 @@ mod tests {
                     |v: &[Vec<f64>; 3]| -> Vec<u64> { v.iter().flatten().map(|x| x.to_bits()).collect() };
                 let baseline = bits(&with(Isa::Baseline));
                 // Only the instruction sets this CPU has are compared (`available` falls back).
-                for isa in Isa::ALL.into_iter().filter(|isa| isa.available() == *isa) {
+                for isa in Isa::ALL.into_iter().filter(|isa| isa.is_supported()) {
                     assert!(bits(&with(isa)) == baseline, "{isa:?} differs from the baseline");
                 }
             }
