@@ -290,14 +290,14 @@ fn external_step(p: &StepMatrices, b: &mut Batch) {
     // zero shape is dropped by a select), so that they stay in vector registers for the pass
     // over `X`; with `Option`s per lane they were scalars and so was that pass (4% of `solve`).
     let has_y: [bool; LANES] = std::array::from_fn(|t| size[t] != 0.0);
-    let a_y: Lane = std::array::from_fn(|t| q_y[t].sqrt().max(p.weight_floor * size[t].sqrt()));
+    let a_y: Lane = std::array::from_fn(|t| at_least(q_y[t].sqrt(), p.weight_floor * size[t].sqrt()));
     // `sum a` as `Iterator::sum` adds the weights present: from -0.0, in order.
     let mut total: Lane = std::array::from_fn(|t| if has_y[t] { -0.0 + a_y[t] } else { -0.0 });
     b.part_weights.clear();
     for (w, floor) in p.outer_active.iter().zip(&p.outer_floors) {
         let q = lane_quad_form_shared(w, &b.ll);
         // An exactly zero part (no floor) has no weight in any lane.
-        let a: Option<Lane> = floor.map(|f| std::array::from_fn(|t| q[t].sqrt().max(f)));
+        let a: Option<Lane> = floor.map(|f| std::array::from_fn(|t| at_least(q[t].sqrt(), f)));
         if let Some(a) = &a {
             for t in 0..LANES {
                 total[t] += a[t];
@@ -334,6 +334,17 @@ fn external_step(p: &StepMatrices, b: &mut Batch) {
                 }
             }
         }
+    }
+}
+
+/// `x.max(floor)` for a `floor` that is `+0.0` or positive (a weight floor), NaN `x` to the
+/// floor, as a comparison: in wasm `f64::max` is a call, two per lane and step here.
+#[inline(always)]
+fn at_least(x: f64, floor: f64) -> f64 {
+    if x > floor {
+        x
+    } else {
+        floor
     }
 }
 

@@ -342,9 +342,11 @@ pub fn lane_quad_form_shared(x: &[f64], ll: &[Lane]) -> Lane {
     acc
 }
 
-/// `max(0, x)`, NaN to 0 (a comparison: in wasm `f64::max` is a call).
+/// `max(0, x)`, NaN to 0: `x.max(0.0)`'s value for every `x` (`-0.0` and negatives give `+0.0`),
+/// as a comparison: in wasm `f64::max` is a call to `fmax`, which the verifier's per-step sums
+/// made thousands of times per bound.
 #[inline(always)]
-fn clamped(x: f64) -> f64 {
+pub fn clamped(x: f64) -> f64 {
     if x > 0.0 {
         x
     } else {
@@ -641,6 +643,17 @@ mod tests {
         least_clamped_diagonal(blocks, &diagonal, &mut dispatched);
         least_clamped_diagonal_baseline(blocks, &diagonal, &mut baseline);
         assert_eq!(dispatched.map(f64::to_bits), baseline.map(f64::to_bits));
+    }
+
+    /// `clamped` stands in for `x.max(0.0)` in the verifier's sums: the same value for every
+    /// input, and never a negative zero (whose root would be `-0.0`).
+    #[test]
+    fn clamped_is_max_with_zero_and_never_negative_zero() {
+        for x in [f64::NAN, f64::NEG_INFINITY, -1.0, -1e-300, -0.0, 0.0, 1e-300, 2.5, f64::INFINITY] {
+            let c = clamped(x);
+            assert_eq!(c, x.max(0.0), "{x}");
+            assert!(c.is_sign_positive() && !c.is_nan(), "{x} -> {c}");
+        }
     }
 
     #[test]

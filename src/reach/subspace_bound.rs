@@ -9,7 +9,7 @@
 //! `r = 3` of `n = 10` a step then costs six products instead of a pattern's quadratic form
 //! and a product with `Phi'`.
 
-use super::lanes::{sparse_dot, with_nonzero_products, Packing};
+use super::lanes::{clamped, sparse_dot, with_nonzero_products, Packing};
 use super::Propagator;
 use crate::linalg::Mat;
 
@@ -59,7 +59,7 @@ impl SubspaceBound {
     /// `half_width_upper_bound(initial_shape, V y, steps)` for `steps <= self.steps()`.
     pub fn half_width(&self, y: &[f64], steps: usize) -> f64 {
         let np = self.packing.len();
-        let root = |x: &[f64], products: &[(usize, f64)]| sparse_dot(x, products).max(0.0).sqrt();
+        let root = |x: &[f64], products: &[(usize, f64)]| clamped(sparse_dot(x, products)).sqrt();
         with_nonzero_products(&self.packing, y, |products| {
             let per_step = (self.channels * np).max(1);
             let mut sum = 0.0;

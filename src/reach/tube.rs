@@ -11,8 +11,8 @@ pub use reachguard_kernels::batch::InternalForm;
 use reachguard_kernels::batch::{propagate_batch_with, sized, BatchOutput, Isa, ShapeSink, Start, Steps};
 
 use super::lanes::{
-    block_sparse_forms, gather_entries, least_lane_form, unpack, with_product_scratch, with_products,
-    Packing, SampleBlocks, LANES,
+    block_sparse_forms, clamped, gather_entries, least_lane_form, unpack, with_product_scratch,
+    with_products, Packing, SampleBlocks, LANES,
 };
 use reachguard_kernels::pattern::ABSENT;
 use std::borrow::Cow;
@@ -499,7 +499,7 @@ fn root_of_least(least: f64) -> f64 {
     if least == f64::INFINITY {
         least
     } else {
-        least.max(0.0).sqrt()
+        clamped(least).sqrt()
     }
 }
 
@@ -738,7 +738,7 @@ impl ReachTube {
 
     /// `sqrt(l' X l)` for the external shape of direction `d` at sample `k` (no copy).
     pub fn external_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        self.quad_form(ShapeKind::External, d, k, l).max(0.0).sqrt()
+        clamped(self.quad_form(ShapeKind::External, d, k, l)).sqrt()
     }
 
     /// The quadratic forms `l' X_d l` of every direction `d` at sample `k`, in order, `LANES`
@@ -759,21 +759,21 @@ impl ReachTube {
     pub fn external_half_widths(&self, k: usize, l: &Vector) -> Vec<f64> {
         let mut widths = self.quad_forms(ShapeKind::External, k, l);
         for w in &mut widths {
-            *w = w.max(0.0).sqrt();
+            *w = clamped(*w).sqrt();
         }
         widths
     }
 
     /// `sqrt(l' X l)` for the internal shape of direction `d` at sample `k` (no copy).
     pub fn internal_half_width(&self, d: usize, k: usize, l: &Vector) -> f64 {
-        self.quad_form(ShapeKind::Internal, d, k, l).max(0.0).sqrt()
+        clamped(self.quad_form(ShapeKind::Internal, d, k, l)).sqrt()
     }
 
     /// [`Self::internal_half_width`] of every direction `d` at sample `k`, in order.
     pub fn internal_half_widths(&self, k: usize, l: &Vector) -> Vec<f64> {
         let mut widths = self.quad_forms(ShapeKind::Internal, k, l);
         for w in &mut widths {
-            *w = w.max(0.0).sqrt();
+            *w = clamped(*w).sqrt();
         }
         widths
     }

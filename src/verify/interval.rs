@@ -26,7 +26,7 @@
 use crate::dynamics::LinearizedModel;
 use crate::linalg::{sqrt_quad_form, Mat, Vector};
 use crate::reach::{ReachProblem, ReachTube};
-use reachguard_kernels::lanes::{least_clamped_diagonal, SparseRows};
+use reachguard_kernels::lanes::{clamped, least_clamped_diagonal, SparseRows};
 
 /// Largest Taylor order `K`.
 pub const MAX_ORDER: usize = 12;
@@ -126,7 +126,7 @@ impl IntervalBound {
     pub fn growth_terms(&self, tube: &ReachTube, l: &Vector, j: usize) -> GrowthTerms {
         let delta = self.delta;
         let mut terms = GrowthTerms {
-            head: delta * l.dot(&self.trim_rate).max(0.0),
+            head: delta * clamped(l.dot(&self.trim_rate)),
             first_known: false,
             first_coefficient: 0.0,
             first_external: 0.0,
@@ -146,7 +146,7 @@ impl IntervalBound {
             let input_coefficient = coefficient * delta / (k + 1) as f64;
             for (c, v) in self.channels.iter().zip(&mut inputs) {
                 c.b_t.mul_slice(v.as_mut_slice(), power.as_slice());
-                terms.add(input_coefficient * (v.dot(&c.center) + sqrt_quad_form(&c.shape, v)).max(0.0));
+                terms.add(input_coefficient * clamped(v.dot(&c.center) + sqrt_quad_form(&c.shape, v)));
             }
             self.a_t.mul_slice(next.as_mut_slice(), power.as_slice());
             std::mem::swap(&mut power, &mut next);
@@ -164,7 +164,7 @@ impl IntervalBound {
                 terms.first_centre = power.dot(&tube.centers[j]);
             } else {
                 let support = power.dot(&tube.centers[j]) + tube.external_half_width(tightest, j, &power);
-                terms.add(coefficient * support.max(0.0));
+                terms.add(coefficient * clamped(support));
             }
         }
         let scaled_l = l.component_mul(&self.scale).norm();
@@ -214,7 +214,7 @@ impl GrowthTerms {
             Some(half_width) => self.first_external.min(self.first_centre + half_width),
             None => self.first_external,
         };
-        let mut total = self.head + self.first_coefficient * support.max(0.0);
+        let mut total = self.head + self.first_coefficient * clamped(support);
         for term in &self.rest {
             total += term;
         }
