@@ -1,6 +1,6 @@
 // Turns wasm-pack's output in pkg/ into the npm package: merges package.overlay.json into the
-// generated package.json and copies the Node entry point, the CLI and the npm README.
-// Run by scripts/build-package.sh after `wasm-pack build`.
+// generated package.json and copies the Node entry point, the CLI, the npm README and the threaded
+// build's entry points. Run by scripts/build-package.sh after `wasm-pack build` and the threaded build.
 import { copyFileSync, mkdirSync, readFileSync, writeFileSync, chmodSync } from "node:fs";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -23,4 +23,8 @@ mkdirSync(join(pkg, "bin"), { recursive: true });
 copyFileSync(join(here, "bin", "reachguard.mjs"), join(pkg, "bin", "reachguard.mjs"));
 chmodSync(join(pkg, "bin", "reachguard.mjs"), 0o755);
 copyFileSync(join(here, "README.npm.md"), join(pkg, "README.md"));
+// The threaded build's entry points, beside its module (scripts/build-threads.sh).
+for (const file of ["node.mjs", "web.mjs", "pool.mjs", "worker.mjs", "node.d.ts", "web.d.ts"]) {
+  copyFileSync(join(here, "threads", file), join(pkg, "threads", file));
+}
 console.log(`assembled ${merged.name}@${merged.version} in ${pkg}`);

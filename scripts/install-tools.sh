@@ -1,13 +1,20 @@
 #!/usr/bin/env bash
 # Installs what building and testing the wasm package needs, skipping what is there:
 # the wasm32 target, wasm-pack 0.15.1, wasm-bindgen-cli 0.2.130 (about 3 minutes each from
-# source), the npm tools of tools/ (binaryen's wasm-opt, TypeScript, playwright-core) and
+# source), the nightly toolchain with the standard library's source (the threaded wasm build,
+# scripts/build-threads.sh, rebuilds std with atomics), the npm tools of tools/ (binaryen's wasm-opt, TypeScript, playwright-core) and
 # Debian's chromium for the browser tests (tests/browser/; playwright's own browser downloads
 # cannot work here).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! rustup target list --installed 2>/dev/null | grep -qx wasm32-unknown-unknown; then
   rustup target add wasm32-unknown-unknown
+fi
+if ! rustup run nightly rustc --version >/dev/null 2>&1; then
+  rustup toolchain install nightly --profile minimal
+fi
+if ! rustup component list --toolchain nightly --installed 2>/dev/null | grep -qx rust-src; then
+  rustup component add rust-src --toolchain nightly
 fi
 if ! wasm-pack --version 2>/dev/null | grep -q "0.15.1"; then
   cargo install wasm-pack --version 0.15.1 --locked

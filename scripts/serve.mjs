@@ -1,6 +1,9 @@
 // Serves the repository statically on 127.0.0.1 (the page in www/, the built package in pkg/,
 // the scenarios), and prints the page's URL. `node scripts/serve.mjs [--port N] [--scenario NAME]`
-// (port 0: any free port; default 8080 or $PORT).
+// (port 0: any free port; default 8080 or $PORT). Every response carries the COOP and COEP headers
+// that make the page cross-origin isolated, so that its worker may use the threaded build
+// (shared memory); the page loads nothing from another origin, which isolation would block.
+// `--no-isolation` leaves them out (the page then runs the plain build).
 import { createServer } from "node:http";
 import { readFile } from "node:fs/promises";
 import { extname, join, normalize, dirname } from "node:path";
@@ -16,6 +19,10 @@ const flag = (name) => {
 const port = Number(flag("--port") ?? process.env.PORT ?? 8080);
 const scenario = flag("--scenario");
 
+const isolation = process.argv.includes("--no-isolation")
+  ? {}
+  : { "cross-origin-opener-policy": "same-origin", "cross-origin-embedder-policy": "require-corp" };
+
 const server = createServer(async (req, res) => {
   const path = normalize(decodeURIComponent(new URL(req.url, "http://x").pathname));
   if (path === "/" || path === "/www") {
@@ -29,7 +36,7 @@ const server = createServer(async (req, res) => {
   }
   try {
     const body = await readFile(join(root, path));
-    res.writeHead(200, { "content-type": types[extname(path)] ?? "application/octet-stream", "cache-control": "no-store" }).end(body);
+    res.writeHead(200, { "content-type": types[extname(path)] ?? "application/octet-stream", "cache-control": "no-store", ...isolation }).end(body);
   } catch {
     res.writeHead(404).end("not found");
   }

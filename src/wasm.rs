@@ -498,3 +498,27 @@ fn drawings_to_js(mut drawings: Vec<AircraftDrawing>) -> Result<JsValue, Error> 
     }
     Ok(js)
 }
+
+/// Starts the pool of the threaded build on `workers` web workers (or Node worker threads), each
+/// of which has instantiated this module on the same shared memory and called
+/// [`run_pool_thread`]; returns the threads work then uses (the workers and the caller). Called
+/// by the package's threaded entry points, not by users.
+#[cfg(target_feature = "atomics")]
+#[wasm_bindgen(js_name = "__startThreadPool")]
+pub fn start_thread_pool(workers: usize) -> usize {
+    crate::reach::parallel::start_wasm_pool(workers)
+}
+
+/// Runs one of the pool's threads on the calling worker, for as long as the pool lives.
+#[cfg(target_feature = "atomics")]
+#[wasm_bindgen(js_name = "__runPoolThread")]
+pub fn run_pool_thread() {
+    crate::reach::parallel::run_wasm_pool_thread();
+}
+
+/// The module's shared memory, for the pool's workers to instantiate the module on.
+#[cfg(target_feature = "atomics")]
+#[wasm_bindgen(js_name = "__sharedMemory")]
+pub fn shared_memory() -> JsValue {
+    wasm_bindgen::memory()
+}

@@ -31,9 +31,11 @@ window.__reachguard = api;
 // first worker, the certificate (which needs only the outer tubes) in the second, at the same
 // time on another core; the reply is drawn once both are in.
 
-const newWorker = () => new Worker(new URL("./worker.js", import.meta.url), { type: "module" });
+// With the threaded build (a cross-origin isolated page) the first worker's pool takes every core
+// and the certificate worker's one thread (`?workers=1`), since the two mostly run together.
+const newWorker = (query = "") => new Worker(new URL(`./worker.js${query}`, import.meta.url), { type: "module" });
 const worker = newWorker();
-const verifier = newWorker();
+const verifier = newWorker("?workers=1");
 let lastId = 0;
 let busy = false;
 let queued = null;
@@ -148,7 +150,7 @@ function received(data, final) {
   if (!final) return;
   performance.mark(`drawn-${data.id}`);
   const m = performance.measure(`edit-to-redraw-${data.id}`, `edit-${data.id}`, `drawn-${data.id}`);
-  api.timings.push({ kind: reply.kind, view: state.view, totalMs: m.duration, computeMs: reply.computeMs });
+  api.timings.push({ kind: reply.kind, view: state.view, totalMs: m.duration, computeMs: reply.computeMs, threads: reply.threads });
   document.body.dataset.state = "ready";
   scheduleUrlUpdate();
 }

@@ -9,9 +9,20 @@
 // three position axes; models with two position axes draw time as the third axis from "plane").
 // Reach, the view edits make, asks the module for the drawings only (`tubes: false`, `draw`),
 // so no shape matrix crosses into JS; solve keeps its tubes for re-projection and export.
-import init, { reach, solve, project, certify } from "../pkg/reachguard.js";
+// On a cross-origin isolated page (scripts/serve.mjs sends the headers) the engine is the
+// threaded build, its work split over a web worker per core; elsewhere the plain build. Loaded
+// without a top-level await, so that `onmessage` below is set before any request can arrive.
+let reach, solve, project, certify;
+/** The threads the engine's calls use (1: the plain build). */
+let threads = 1;
+const ready = import(self.crossOriginIsolated ? "../pkg/threads/web.mjs" : "../pkg/reachguard.js").then(async (engine) => {
+  ({ reach, solve, project, certify } = engine);
+  // `?workers=N` caps the pool (the page's certificate worker takes one: it runs beside this one).
+  const workers = Number(new URL(self.location.href).searchParams.get("workers")) || undefined;
+  const started = await engine.default(self.crossOriginIsolated ? { workers } : undefined);
+  threads = typeof started === "number" ? started : 1;
+});
 
-const ready = init();
 const POINTS = 72; // outline points per sample
 const MAX_3D_SAMPLES = 25; // 3-D ellipsoids per aircraft: more only clutter the view
 
@@ -124,6 +135,7 @@ self.onmessage = async ({ data }) => {
     const start = performance.now();
     const reply = handle(data);
     reply.computeMs = performance.now() - start;
+    reply.threads = threads;
     // Drawings are made fresh for every reply, so their buffers can move to the page (an
     // export or a certificate has none).
     self.postMessage({ id, ok: true, reply }, transferables(reply));

@@ -1,5 +1,7 @@
 //! Work split over threads: natively on a persistent pool (rayon's global one, a thread per
-//! core), in wasm one item after the other on the calling thread.
+//! core); in wasm built with threads (`target_feature = "atomics"`, the package's `threads`
+//! build) on the pool of web workers started by [`start_wasm_pool`], and in the plain wasm build
+//! one item after the other on the calling thread.
 //!
 //! A pool, not threads started per call: starting and joining a thread cost 50-70 us here.
 //! (It did not remove the page faults of a `solve`'s tube storage, about 60 per quadrotor
@@ -9,11 +11,18 @@
 /// 1). Unset: all the cores the process may use.
 pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
 
-/// The most threads work may use: the cores the process may use, capped by
-/// [`THREADS_VARIABLE`]; 1 in wasm.
+/// Whether this build can run work on a pool of threads: natively, and in wasm built with
+/// atomics (whose pool [`start_wasm_pool`] starts).
+const POOL_BUILD: bool = cfg!(any(not(target_arch = "wasm32"), target_feature = "atomics"));
+
+/// The threads of the wasm pool once [`start_wasm_pool`] has built it (0 before: no pool).
+static WASM_POOL_THREADS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// The most threads work may use: natively the cores the process may use, capped by
+/// [`THREADS_VARIABLE`]; in wasm the threads of the pool [`start_wasm_pool`] built, else 1.
 pub fn thread_limit() -> usize {
     if cfg!(target_arch = "wasm32") {
-        return 1;
+        return WASM_POOL_THREADS.load(std::sync::atomic::Ordering::Acquire).max(1);
     }
     // Asked once: the standard library reads the cgroup quota files on every call (about 1% of
     // a `solve`, which asks some twenty times).
@@ -29,7 +38,7 @@ pub fn thread_limit() -> usize {
 /// `(a(), b())`, the two at once on the pool when [`thread_limit`] allows two threads, else in
 /// turn on this thread.
 pub fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
-    #[cfg(not(target_arch = "wasm32"))]
+    #[cfg(any(not(target_arch = "wasm32"), target_feature = "atomics"))]
     if thread_limit() > 1 {
         return rayon::join(a, b);
     }
@@ -45,7 +54,7 @@ pub fn map_on_threads<I: Send, T: Send>(
     threads: usize,
     f: impl Fn(I) -> T + Sync + Send,
 ) -> Vec<T> {
-    if threads <= 1 || cfg!(target_arch = "wasm32") {
+    if threads <= 1 || !POOL_BUILD {
         return items.into_iter().map(f).collect();
     }
     let per_run = items.len().div_ceil(threads).max(1);
@@ -63,12 +72,12 @@ pub fn map_on_threads<I: Send, T: Send>(
 }
 
 /// `f` of every item, in order: the first on the calling thread, each other one a task of its
-/// own on the pool (in wasm: all in turn). The calling thread works instead of sleeping until
+/// own on the pool (in the plain wasm build: all in turn). The calling thread works instead of sleeping until
 /// the pool is done (`rayon::in_place_scope`): the quadrotor scenario's reach took 1.83-1.92 ms
 /// against 1.90-2.6 ms with every item on the pool, its `solve` 76-79 against 82-90 ms (three
 /// alternating runs).
 fn each_on_the_pool<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync + Send) -> Vec<T> {
-    #[cfg(not(target_arch = "wasm32"))]
+    #[cfg(any(not(target_arch = "wasm32"), target_feature = "atomics"))]
     {
         let mut slots: Vec<Option<T>> = items.iter().map(|_| None).collect();
         let f = &f;
@@ -85,10 +94,54 @@ fn each_on_the_pool<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync +
         // Every slot is filled once the scope has ended (a task that panicked re-raises here).
         slots.into_iter().flatten().collect()
     }
-    #[cfg(target_arch = "wasm32")]
+    #[cfg(all(target_arch = "wasm32", not(target_feature = "atomics")))]
     {
         items.into_iter().map(f).collect()
     }
+}
+
+/// Builds the wasm pool of `workers` threads, each run by a web worker that called
+/// [`run_wasm_pool_thread`] (the package's threaded entry points start the workers first), and
+/// makes it [`thread_limit`], as natively the pool's size. Only the first call builds a pool; a
+/// later one changes nothing. Returns [`thread_limit`].
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+pub fn start_wasm_pool(workers: usize) -> usize {
+    use std::sync::atomic::Ordering;
+    let workers = workers.max(1);
+    let built = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers)
+        .spawn_handler(|thread| {
+            let mut waiting = WAITING_THREADS.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            waiting.push(thread);
+            WAITING_THREADS.1.notify_one();
+            Ok(())
+        })
+        .build_global();
+    if built.is_ok() {
+        WASM_POOL_THREADS.store(workers, Ordering::Release);
+    }
+    thread_limit()
+}
+
+/// The pool's threads not yet taken by a worker, and the signal that one was added.
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+static WAITING_THREADS: (std::sync::Mutex<Vec<rayon::ThreadBuilder>>, std::sync::Condvar) =
+    (std::sync::Mutex::new(Vec::new()), std::sync::Condvar::new());
+
+/// Runs one of the pool's threads on the calling web worker: waits until [`start_wasm_pool`]
+/// has made one, then runs it for as long as the pool lives (never returns in practice).
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+pub fn run_wasm_pool_thread() {
+    let thread = {
+        let mut waiting = WAITING_THREADS.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        loop {
+            if let Some(thread) = waiting.pop() {
+                break thread;
+            }
+            waiting = WAITING_THREADS.1.wait(waiting).unwrap_or_else(std::sync::PoisonError::into_inner);
+        }
+    };
+    thread.run();
 }
 
 #[cfg(test)]

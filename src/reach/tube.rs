@@ -412,7 +412,7 @@ pub use super::parallel::THREADS_VARIABLE;
 /// How many threads to run `batches` on for `work` (of one tube or of several together; see
 /// [`PARALLEL_MIN_WORK`]).
 fn worker_threads(batches: usize, work: usize) -> usize {
-    if cfg!(target_arch = "wasm32") || work < PARALLEL_MIN_WORK {
+    if work < PARALLEL_MIN_WORK {
         return 1;
     }
     thread_limit().min(batches)

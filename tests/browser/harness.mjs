@@ -65,7 +65,7 @@ export async function setUp() {
 /** Closes the browser and the server and removes the profile. */
 export async function shutDown() {
   await context?.close().catch(() => {});
-  await stopServer();
+  await stopServer(server);
   if (userDataDir) rmSync(userDataDir, { recursive: true, force: true });
 }
 
@@ -74,10 +74,13 @@ export function pageAddress() {
   return pageUrl;
 }
 
-/** Starts scripts/serve.mjs on a free port and resolves with the page URL it prints. */
-export function startServer() {
+/**
+ * Starts scripts/serve.mjs on a free port (with `extraArgs`) and resolves with the child and the
+ * page URL it prints.
+ */
+export function startServer(extraArgs = []) {
   return new Promise((resolve, reject) => {
-    const child = spawn(process.execPath, [join(root, "scripts", "serve.mjs"), "--port", "0"], {
+    const child = spawn(process.execPath, [join(root, "scripts", "serve.mjs"), "--port", "0", ...extraArgs], {
       cwd: root,
       stdio: ["ignore", "pipe", "pipe"],
     });
@@ -106,12 +109,13 @@ export function startServer() {
   });
 }
 
-export function stopServer() {
-  if (!server || server.exitCode !== null || server.signalCode !== null) return Promise.resolve();
+/** Stops the server `child` (by default the one `setUp` started). */
+export function stopServer(child = server) {
+  if (!child || child.exitCode !== null || child.signalCode !== null) return Promise.resolve();
   return new Promise((resolve) => {
-    const timer = setTimeout(() => { server.kill("SIGKILL"); }, 5_000);
-    server.once("exit", () => { clearTimeout(timer); resolve(); });
-    server.kill("SIGTERM");
+    const timer = setTimeout(() => { child.kill("SIGKILL"); }, 5_000);
+    child.once("exit", () => { clearTimeout(timer); resolve(); });
+    child.kill("SIGTERM");
   });
 }
 
@@ -154,6 +158,15 @@ export function assertNoProblems(problems, { allowConsole = false } = {}) {
   const found = { ...problems, console: allowConsole ? [] : problems.console };
   const none = found.console.length === 0 && found.pageerror.length === 0 && found.requests.length === 0;
   assert.ok(none, `the page reported problems (console errors, uncaught exceptions, failed or >= 400 requests):\n${describeProblems(found)}`);
+}
+
+/** Whether the page is cross-origin isolated, and the threads its last computation used. */
+export async function engineThreads(page) {
+  return page.evaluate(() => ({
+    isolated: window.crossOriginIsolated,
+    cores: navigator.hardwareConcurrency,
+    threads: window.__reachguard?.timings.at(-1)?.threads,
+  }));
 }
 
 export async function pageStatus(page) {

@@ -8,7 +8,7 @@ import assert from "node:assert/strict";
 import {
   SCENARIOS, SOLVE_TIMEOUT, EDIT_TIMEOUT, TEST_TIMEOUT, setUp, shutDown, openPage, waitLoaded, afterComputation,
   assertReady, assertNoProblems, readPlot, assertBothAircraftDrawn, assertPlotShowsBothAircraft, screenshot,
-  assertNotCertified, assertCertified, scenarioText,
+  assertNotCertified, assertCertified, scenarioText, engineThreads, startServer, stopServer,
 } from "./harness.mjs";
 
 describe("the page in www/, in headless Chromium", { timeout: 30 * 60_000 }, () => {
@@ -33,6 +33,9 @@ describe("the page in www/, in headless Chromium", { timeout: 30 * 60_000 }, () 
         const scenario = await scenarioText(page);
         assert.equal(scenario.name, name, `#scenario-json should hold the ${name} scenario, holds ${JSON.stringify(scenario.name)}`);
         assertNotCertified(status, `loading ${name}`);
+        // scripts/serve.mjs isolates the page, so its worker runs the threaded build.
+        const engine = await engineThreads(page);
+        assert.deepEqual(engine, { isolated: true, cores: engine.cores, threads: engine.cores }, "the threaded build on every core");
       });
 
       test("the plot shows outer and inner sets of both aircraft", { timeout: TEST_TIMEOUT }, async () => {
@@ -49,6 +52,24 @@ describe("the page in www/, in headless Chromium", { timeout: 30 * 60_000 }, () 
       });
     });
   }
+
+  test("without cross-origin isolation the page runs the plain build and shows the same plot", { timeout: TEST_TIMEOUT }, async () => {
+    const { child, url } = await startServer(["--no-isolation"]);
+    const plain = await openPage(null, { url: `${url}?scenario=quadrotor-pair` });
+    const threaded = await openPage("quadrotor-pair");
+    try {
+      for (const { page, problems } of [plain, threaded]) await waitLoaded(page, problems);
+      await assertReady(plain.page, "loading quadrotor-pair without isolation");
+      assertNoProblems(plain.problems);
+      assert.deepEqual(await engineThreads(plain.page), { isolated: false, cores: (await engineThreads(plain.page)).cores, threads: 1 });
+      const [a, b] = [await readPlot(plain.page), await readPlot(threaded.page)];
+      assert.equal(a.hash, b.hash, `the two builds drew different plots (pixel counts ${JSON.stringify(a.counts)} and ${JSON.stringify(b.counts)})`);
+    } finally {
+      await plain.page.close().catch(() => {});
+      await threaded.page.close().catch(() => {});
+      await stopServer(child);
+    }
+  });
 
   test("changing the separation or the scenario JSON recomputes the tubes", { timeout: TEST_TIMEOUT }, async () => {
     const { page, problems } = await openPage("quadrotor-pair");

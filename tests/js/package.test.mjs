@@ -7,7 +7,7 @@ import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import { execFileSync, spawnSync } from "node:child_process";
 import { mkdtempSync, readFileSync, writeFileSync, rmSync, cpSync } from "node:fs";
-import { tmpdir } from "node:os";
+import { availableParallelism, tmpdir } from "node:os";
 import { join, dirname } from "node:path";
 import { fileURLToPath, pathToFileURL } from "node:url";
 
@@ -142,6 +142,7 @@ test("a TypeScript consumer compiles against the shipped types with tsc --strict
     join(project, "consumer.ts"),
     `import { reach, solve, validate, version, project, type Scenario, type ReachResult, type SolveResult,
          type EngineError, type AircraftDrawing } from "reachguard";
+import { threads, certify } from "reachguard/threads";
 const scenario: Scenario = {
   horizon: 5, samples: 50, separation: 1,
   aircraft: [{ name: "A", model: { kind: "quadrotor" }, initialSet: { shape: { diagonal: [1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 1e-6, 1e-6] } },
@@ -155,7 +156,8 @@ const drawn: AircraftDrawing[] = project(r.aircraft, { axes: [0, 1], points: 32 
 const outline: Float64Array = drawn[0].outer;
 const status: string = s.attempts[0]?.partOne.status ?? "none";
 try { validate("{"); } catch (e) { const err = e as EngineError; const code: string = err.code; console.log(code, err.path); }
-console.log(version(), first.length, certified, status, outline.length);
+const threadCount: number = threads;
+console.log(version(), first.length, certified, status, outline.length, threadCount, certify(scenario).certified);
 `,
   );
   writeFileSync(
@@ -289,4 +291,63 @@ test("after a trap inside the module, the next call still works", async () => {
   }
   const afterwards = reach(scenarioText("fixedwing-pair"));
   assert.equal(worstRelative(afterwards.aircraft[0].external, before.aircraft[0].external, "after trap"), 0);
+});
+
+/** Runs `source` as an ES module in the consumer project (bare specifiers resolve there). */
+function inConsumer(source, env = {}) {
+  const out = spawnSync("node", ["--input-type=module", "-e", source], {
+    cwd: project,
+    env: { ...process.env, ...env },
+    maxBuffer: 1 << 30,
+    timeout: 120_000,
+  });
+  assert.equal(out.status, 0, out.stdout.toString() + out.stderr.toString());
+  return JSON.parse(out.stdout.toString());
+}
+
+// The threaded build is the same crate compiled with wasm atomics: its work is split over the
+// pool as natively over the cores, and every result is the same bits as the plain build's.
+test("reachguard/threads starts a pool and gives the plain build's results bit for bit", () => {
+  const source = `
+    import { readFileSync } from "node:fs";
+    import * as plain from "reachguard";
+    import * as threaded from "reachguard/threads";
+    const same = (a, b) => a.length === b.length && a.every((v, i) => Object.is(v, b[i]));
+    const out = { threads: threaded.threads, cases: [] };
+    for (const name of ${JSON.stringify(scenarios)}) {
+      const s = readFileSync("scenarios/" + name + ".json", "utf8");
+      const [p, t] = [plain.reach(s), threaded.reach(s)];
+      const shapes = p.aircraft.every((a, i) => ["centers", "goodCurves", "external", "internal"]
+        .every((k) => a[k].length > 0 && same(a[k], t.aircraft[i][k])));
+      const solved = JSON.stringify(plain.solve(s)) === JSON.stringify(threaded.solve(s));
+      const certified = JSON.stringify(plain.certify(s)) === JSON.stringify(threaded.certify(s));
+      let error = null;
+      try { threaded.solve(s.replace('"separation"', '"separation_typo"')); } catch (e) { error = e.code; }
+      out.cases.push({ name, shapes, solved, certified, error });
+    }
+    console.log(JSON.stringify(out));`;
+  const cores = availableParallelism();
+  const pooled = inConsumer(source);
+  assert.equal(pooled.threads, cores, "a worker per core");
+  const single = inConsumer(source, { REACHGUARD_THREADS: "1" });
+  assert.equal(single.threads, 1, "REACHGUARD_THREADS caps the workers");
+  for (const run of [pooled, single]) {
+    for (const c of run.cases) {
+      assert.deepEqual(c, { name: c.name, shapes: true, solved: true, certified: true, error: c.error }, `${run.threads} threads`);
+      assert.ok(typeof c.error === "string" && c.error.length > 0, `${c.name}: a structured error`);
+    }
+  }
+});
+
+test("reachguard/threads: after a trap inside the module, the pool still works", () => {
+  const out = inConsumer(`
+    import { readFileSync } from "node:fs";
+    import { reach, solve, __trapForTests } from "reachguard/threads";
+    const s = readFileSync("scenarios/quadrotor-pair.json", "utf8");
+    const before = reach(s).aircraft[0].external;
+    let traps = 0;
+    for (let i = 0; i < 20; i++) { try { __trapForTests(); } catch (e) { traps += e instanceof WebAssembly.RuntimeError; } }
+    const after = reach(s).aircraft[0].external;
+    console.log(JSON.stringify({ traps, same: after.every((v, i) => Object.is(v, before[i])), certified: solve(s).certified }));`);
+  assert.deepEqual(out, { traps: 20, same: true, certified: true });
 });

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The threaded wasm build (`reachguard/threads`) into OUT_DIR: the same crate and profile as the
+# package's module, compiled with wasm atomics on a shared memory, which needs the standard
+# library rebuilt with them (nightly `-Z build-std`); then wasm-bindgen and wasm-opt with the
+# package's flags (Cargo.toml) plus threads.
+# Usage: scripts/build-threads.sh OUT_DIR
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:?usage: scripts/build-threads.sh OUT_DIR}
+export PATH="$PWD/tools/node_modules/.bin:$HOME/.cargo/bin:$PATH"
+# RUSTFLAGS replaces .cargo/config.toml's wasm32 flags, so simd128 is named again. The link
+# arguments give the module an imported, shared memory of up to 4 GiB (wasm32's whole range;
+# the engine's own limits, src/limits.rs, stay far below) and export the thread-local storage
+# hooks wasm-bindgen's thread start-up needs.
+export RUSTFLAGS="-C target-feature=+simd128,+atomics,+bulk-memory,+mutable-globals \
+-C link-arg=--shared-memory -C link-arg=--import-memory -C link-arg=--max-memory=4294967296 \
+-C link-arg=--export=__wasm_init_tls -C link-arg=--export=__tls_size \
+-C link-arg=--export=__tls_align -C link-arg=--export=__tls_base"
+cargo +nightly build --lib --target wasm32-unknown-unknown --profile wasm-release \
+  --target-dir target/wasm-threads -Z build-std=panic_abort,std
+mkdir -p "$out"
+wasm-bindgen --target web --out-dir "$out" --out-name reachguard \
+  target/wasm-threads/wasm32-unknown-unknown/wasm-release/reachguard.wasm
+rm -f "$out/reachguard.d.ts" "$out/reachguard_bg.wasm.d.ts"
+# The package's wasm-opt flags, read from Cargo.toml so that the two builds cannot drift.
+read -r -a flags <<<"$(sed -n 's/^wasm-opt = \[\(.*\)\]$/\1/p' Cargo.toml | tr -d '",')"
+wasm-opt "${flags[@]}" --enable-threads "$out/reachguard_bg.wasm" -o "$out/reachguard_bg.wasm"
