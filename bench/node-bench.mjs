@@ -1,6 +1,8 @@
 // Node benchmark of the npm package: `reach` and `solve` on the quadrotor scenario in wasm
 // (median and min-max after warm-up; the call includes turning the result into JS objects,
-// for `reach` 19 MB of shapes into Float64Arrays), and the package's sizes.
+// for `reach` 19 MB of shapes into Float64Arrays), and the package's sizes; then the same calls
+// with the threaded build (`reachguard/threads`, a worker thread per core), loaded only after the
+// plain build's runs so that its idle pool cannot disturb them.
 //   bash scripts/build-package.sh && node bench/node-bench.mjs [--quick] [--json OUT]
 // `scripts/bench.sh` runs it beside the native suite and puts the ratios in BENCHMARKS.md.
 import { readFileSync, writeFileSync } from "node:fs";
@@ -27,5 +29,17 @@ const result = {
   wasmBytes: wasm.length,
   wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };
+const threaded = await import(join(repo, "pkg", "threads", "node.mjs"));
+const threadedWasm = readFileSync(join(repo, "pkg", "threads", "reachguard_bg.wasm"));
+result.threads = {
+  threads: threaded.threads,
+  reach: timeCalls(() => threaded.reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
+  reachWithoutTubes: timeCalls(() => threaded.reach(scenario, { tubes: false }), 3, quick ? 1 : 30),
+  solve: timeCalls(() => threaded.solve(scenario), quick ? 1 : 3, quick ? 1 : 30),
+  wasmBytes: threadedWasm.length,
+  wasmGzipBytes: gzipSync(threadedWasm, { level: 9 }).length,
+};
 if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
+const t = result.threads;
+console.log(`threaded wasm (${t.threads} threads): reach ${t.reach.median.toFixed(1)} ms (without the tubes as arrays ${t.reachWithoutTubes.median.toFixed(1)} ms), solve ${t.solve.median.toFixed(1)} ms; ${t.wasmBytes} bytes (${t.wasmGzipBytes} gzipped)`);
 console.log(`wasm (Node ${result.node}): reach ${result.reach.median.toFixed(1)} ms (without the tubes as arrays ${result.reachWithoutTubes.median.toFixed(1)} ms), with certificate ${result.reachWithCertificate.median.toFixed(1)} ms, solve ${result.solve.median.toFixed(1)} ms; ${result.wasmBytes} bytes (${result.wasmGzipBytes} gzipped)`);

@@ -126,6 +126,7 @@ def machine_section(m, native=None, probes=None) -> list[str]:
 
 def targets_section(native, wasm, page, m=None) -> list[str]:
     f = (native or {}).get("fixed", {})
+    threads = (wasm or {}).get("threads", {})
     rows = [
         ("reach, quadrotor scenario, native (2 aircraft, 30 directions, 200 samples)", f.get("reach"), TARGETS["reach_native"]),
         ("reach, same, native, one thread (`REACHGUARD_THREADS=1`)", f.get("reachOneThread"), TARGETS["reach_native"]),
@@ -133,6 +134,9 @@ def targets_section(native, wasm, page, m=None) -> list[str]:
         ("reach, same, wasm in Node, `tubes: false` (computed and summarised, no shapes into JS arrays)", (wasm or {}).get("reachWithoutTubes"), None),
         ("solve, whole pipeline, native", f.get("solve"), TARGETS["solve_native"]),
         ("solve, whole pipeline, wasm in Node", (wasm or {}).get("solve"), TARGETS["solve_wasm"]),
+        (f"reach, threaded wasm in Node (`reachguard/threads`, {threads.get('threads', '?')} threads; typed arrays included)", threads.get("reach"), TARGETS["reach_wasm"]),
+        ("reach, threaded wasm in Node, `tubes: false`", threads.get("reachWithoutTubes"), TARGETS["reach_wasm"]),
+        ("solve, threaded wasm in Node", threads.get("solve"), TARGETS["solve_wasm"]),
         ("Part I at (tau, l*), native (Clarabel)", f.get("partOne"), TARGETS["part_one"]),
         ("certificate of the initial tubes, native", f.get("certify"), None),
         ("page: edit to finished redraw, Chromium", (page or {}).get("total"), TARGETS["page"]),
@@ -141,15 +145,18 @@ def targets_section(native, wasm, page, m=None) -> list[str]:
     for what, stat, target in rows:
         value = stat["median"] if stat else None
         out.append(f"| {what} | {ms(stat)} | {f'< {target:g} ms' if target else ''} | {verdict(value, target) if target else ''} |")
-    if wasm:
-        for key, what in (("wasmBytes", "`reachguard_bg.wasm`"), ("wasmGzipBytes", "gzipped (level 9)")):
+    modules = [("`reachguard_bg.wasm`", wasm), ("`threads/reachguard_bg.wasm`", threads)] if wasm else []
+    for name, sizes in modules:
+        if "wasmBytes" not in sizes:
+            continue
+        for key, what in (("wasmBytes", name), ("wasmGzipBytes", f"{name} gzipped (level 9)")):
             target = TARGETS["wasm_bytes" if key == "wasmBytes" else "wasm_gzip_bytes"]
-            out.append(f"| {what} | {wasm[key]:,} bytes | < {target:,} bytes | {verdict(wasm[key], target)} |")
+            out.append(f"| {what} | {sizes[key]:,} bytes | < {target:,} bytes | {verdict(sizes[key], target)} |")
     if f.get("reachGflops"):
         out += ["", f"The reach recursion of the quadrotor scenario does {f['reachFlops'] / 1e6:.1f} Mflop "
                 f"(counted per kernel in `examples/bench_suite.rs`) at **{f['reachGflops']:.2f} GFlop/s** "
                 f"on {(m or {}).get('cores', '?')} cores (natively the two aircraft's tubes run on a thread "
-                "each; wasm has one thread)."]
+                "each; the plain wasm build has one thread, the threaded one a worker per core)."]
     if f.get("reach"):
         out += [f"The paper's MATLAB run of the same reach sets took {PAPER_SECONDS:.0f} s (3.4 GHz): "
                 f"{PAPER_SECONDS * 1e3 / f['reach']['median']:,.0f}x the native median here."]

@@ -27,6 +27,13 @@ pub mod wasm;
 
 pub use error::{Error, ErrorCode, Result};
 
+// The threaded wasm build's allocator: the standard one behind a per-thread cache of small
+// blocks, since the standard one spins on one lock for every call (alloc-cache).
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+#[global_allocator]
+static ALLOCATOR: alloc_cache::ThreadCache<std::alloc::System> =
+    alloc_cache::ThreadCache::new(std::alloc::System);
+
 // Linked for its C symbol `log` alone (see libm-shim): natively, Clarabel's logarithms are then
 // those of wasm32.
 #[cfg(not(target_arch = "wasm32"))]

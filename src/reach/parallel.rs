@@ -119,6 +119,9 @@ pub fn start_wasm_pool(workers: usize) -> usize {
         .build_global();
     if built.is_ok() {
         WASM_POOL_THREADS.store(workers, Ordering::Release);
+        // Every worker has started (so has its thread-local storage, where the allocator's
+        // caches live): the caches may be used from now on.
+        crate::ALLOCATOR.enable();
     }
     thread_limit()
 }
