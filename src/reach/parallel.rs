@@ -1,6 +1,6 @@
 //! Work split over threads: natively on a persistent pool (rayon's global one, a thread per
 //! core); in wasm built with threads (`target_feature = "atomics"`, the package's `threads`
-//! build) on the pool of web workers started by [`start_wasm_pool`], and in the plain wasm build
+//! build) on the pool of web workers started by `start_wasm_pool`, and in the plain wasm build
 //! one item after the other on the calling thread.
 //!
 //! A pool, not threads started per call: starting and joining a thread cost 50-70 us here.
@@ -12,14 +12,14 @@
 pub const THREADS_VARIABLE: &str = "REACHGUARD_THREADS";
 
 /// Whether this build can run work on a pool of threads: natively, and in wasm built with
-/// atomics (whose pool [`start_wasm_pool`] starts).
+/// atomics (whose pool `start_wasm_pool` starts).
 const POOL_BUILD: bool = cfg!(any(not(target_arch = "wasm32"), target_feature = "atomics"));
 
-/// The threads of the wasm pool once [`start_wasm_pool`] has built it (0 before: no pool).
+/// The threads of the wasm pool once `start_wasm_pool` has built it (0 before: no pool).
 static WASM_POOL_THREADS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// The most threads work may use: natively the cores the process may use, capped by
-/// [`THREADS_VARIABLE`]; in wasm the threads of the pool [`start_wasm_pool`] built, else 1.
+/// [`THREADS_VARIABLE`]; in wasm the threads of the pool `start_wasm_pool` built, else 1.
 pub fn thread_limit() -> usize {
     if cfg!(target_arch = "wasm32") {
         return WASM_POOL_THREADS.load(std::sync::atomic::Ordering::Acquire).max(1);
