@@ -17,6 +17,27 @@ const scenario = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "u
 const quick = process.argv.includes("--quick");
 const jsonAt = process.argv.indexOf("--json");
 
+/**
+ * The floor of `reach`'s typed arrays, without the engine: plain JS allocating `Float64Array`s
+ * of the sizes a `reach` of `result`'s shapes returns and filling each from a WebAssembly
+ * memory, as the module's copies do. `{ ...timing, bytes }`.
+ */
+function arrayFloor(result, quick) {
+  const sizes = result.aircraft.flatMap((a) => ["centers", "goodCurves", "external", "internal"].map((k) => a[k].length));
+  const total = sizes.reduce((x, y) => x + y, 0);
+  const memory = new WebAssembly.Memory({ initial: Math.ceil((total * 8) / 65536) });
+  const source = new Float64Array(memory.buffer, 0, total).map((_, i) => i * 1e-3);
+  const fill = () => {
+    let at = 0;
+    return sizes.map((n) => {
+      const out = new Float64Array(n);
+      out.set(source.subarray(at, (at += n)));
+      return out;
+    });
+  };
+  return { ...timeCalls(fill, 3, quick ? 1 : 30), bytes: total * 8 };
+}
+
 const wasm = readFileSync(join(repo, "pkg", "reachguard_bg.wasm"));
 const result = {
   node: process.version,
@@ -29,6 +50,7 @@ const result = {
   wasmBytes: wasm.length,
   wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };
+result.arrayFloor = arrayFloor(reach(scenario), quick);
 const threaded = await import(join(repo, "pkg", "threads", "node.mjs"));
 const threadedWasm = readFileSync(join(repo, "pkg", "threads", "reachguard_bg.wasm"));
 result.threads = {
@@ -42,4 +64,5 @@ result.threads = {
 if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
 const t = result.threads;
 console.log(`threaded wasm (${t.threads} threads): reach ${t.reach.median.toFixed(1)} ms (without the tubes as arrays ${t.reachWithoutTubes.median.toFixed(1)} ms), solve ${t.solve.median.toFixed(1)} ms; ${t.wasmBytes} bytes (${t.wasmGzipBytes} gzipped)`);
+console.log(`typed-array floor (plain JS, ${(result.arrayFloor.bytes / 1e6).toFixed(1)} MB of Float64Arrays allocated and filled): ${result.arrayFloor.median.toFixed(1)} ms`);
 console.log(`wasm (Node ${result.node}): reach ${result.reach.median.toFixed(1)} ms (without the tubes as arrays ${result.reachWithoutTubes.median.toFixed(1)} ms), with certificate ${result.reachWithCertificate.median.toFixed(1)} ms, solve ${result.solve.median.toFixed(1)} ms; ${result.wasmBytes} bytes (${result.wasmGzipBytes} gzipped)`);

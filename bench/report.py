@@ -136,6 +136,7 @@ def targets_section(native, wasm, page, m=None) -> list[str]:
         ("solve, whole pipeline, wasm in Node", (wasm or {}).get("solve"), TARGETS["solve_wasm"]),
         (f"reach, threaded wasm in Node (`reachguard/threads`, {threads.get('threads', '?')} threads; typed arrays included)", threads.get("reach"), TARGETS["reach_wasm"]),
         ("reach, threaded wasm in Node, `tubes: false`", threads.get("reachWithoutTubes"), TARGETS["reach_wasm"]),
+        (f"the typed arrays' floor: plain JS allocating and filling `Float64Array`s of the same {((wasm or {}).get('arrayFloor') or {}).get('bytes', 0) / 1e6:.1f} MB from a wasm memory, no engine (`bench/node-bench.mjs`)", (wasm or {}).get("arrayFloor"), None),
         ("solve, threaded wasm in Node", threads.get("solve"), TARGETS["solve_wasm"]),
         ("Part I at (tau, l*), native (Clarabel)", f.get("partOne"), TARGETS["part_one"]),
         ("certificate of the initial tubes, native", f.get("certify"), None),
@@ -379,6 +380,19 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   kernels about 40%. Without the arrays (`tubes: false`, what the page asks for) the kernels
   are about three quarters: the internal step 36%, storing the samples 20%, the external step
   16% (Node's profiler, 2026-12-18).
+- Threaded wasm (`reachguard/threads`, 2026-12-18): one thread of wasm runs these kernels
+  slower than native SSE2 code (128-bit vectors, like `simd128`) does; natively on one thread
+  with the kernels forced to SSE2 the quadrotor tubes took 4.2-4.6 ms and `solve` 28-30 ms, so
+  the plain module could not meet 5 ms and 40 ms by tuning. The threaded build splits a call
+  over a worker per core exactly as natively: the two aircraft's tubes, the initial
+  certificate beside the planning, Part II beside the next round's tubes. Its allocator is the
+  standard one behind a per-thread cache of small blocks (`alloc-cache/`): the standard one
+  takes a spin lock per call, and two threads spent 8.4 ms of CPU per `solve` in it (0.7 ms on
+  one); with the cache `solve` went from 43-45 to 36 ms. The module is rebuilt with std's
+  `optimize_for_size` and panics that trap at once (no message to format: wasm32 has nowhere
+  to print it), 380,240 -> 333,312 bytes gzipped at the same speed. `reach` with its typed
+  arrays stays above 5 ms on either build: allocating and filling 20 MB of `Float64Array`s
+  takes plain JS alone about that long (the floor row above).
 - The page: the edit-to-redraw time is two web workers at once, one running `reach` with the
   drawings in the module (`tubes: false`, no shape crosses into JS), the other `certify` (outer
   tubes and the certificate); then transfer and drawing (about 10 ms). Timed after 5 untimed

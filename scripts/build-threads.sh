@@ -12,12 +12,17 @@ export PATH="$PWD/tools/node_modules/.bin:$HOME/.cargo/bin:$PATH"
 # arguments give the module an imported, shared memory of up to 4 GiB (wasm32's whole range;
 # the engine's own limits, src/limits.rs, stay far below) and export the thread-local storage
 # hooks wasm-bindgen's thread start-up needs.
+# Size: the rebuilt std with its `optimize_for_size` feature, and panics that trap at once
+# (`immediate-abort`) instead of formatting a message first that wasm32-unknown-unknown has
+# nowhere to print (the plain build's panics trap with no message either): 380,240 -> 333,312
+# bytes gzipped, the same speed (Node, alternating runs, 2026-12-18).
 export RUSTFLAGS="-C target-feature=+simd128,+atomics,+bulk-memory,+mutable-globals \
 -C link-arg=--shared-memory -C link-arg=--import-memory -C link-arg=--max-memory=4294967296 \
 -C link-arg=--export=__wasm_init_tls -C link-arg=--export=__tls_size \
--C link-arg=--export=__tls_align -C link-arg=--export=__tls_base"
+-C link-arg=--export=__tls_align -C link-arg=--export=__tls_base \
+-Z unstable-options -C panic=immediate-abort"
 cargo +nightly build --lib --target wasm32-unknown-unknown --profile wasm-release \
-  --target-dir target/wasm-threads -Z build-std=panic_abort,std
+  --target-dir target/wasm-threads -Z build-std=panic_abort,std -Z build-std-features=optimize_for_size
 mkdir -p "$out"
 wasm-bindgen --target web --out-dir "$out" --out-name reachguard \
   target/wasm-threads/wasm32-unknown-unknown/wasm-release/reachguard.wasm

@@ -72,10 +72,10 @@ pub fn map_on_threads<I: Send, T: Send>(
 }
 
 /// `f` of every item, in order: the first on the calling thread, each other one a task of its
-/// own on the pool (in the plain wasm build: all in turn). The calling thread works instead of sleeping until
-/// the pool is done (`rayon::in_place_scope`): the quadrotor scenario's reach took 1.83-1.92 ms
-/// against 1.90-2.6 ms with every item on the pool, its `solve` 76-79 against 82-90 ms (three
-/// alternating runs).
+/// own on the pool (in the plain wasm build: all in turn). The calling thread works instead of
+/// sleeping until the pool is done (`rayon::in_place_scope`): the quadrotor scenario's reach
+/// took 1.83-1.92 ms against 1.90-2.6 ms with every item on the pool, its `solve` 76-79 against
+/// 82-90 ms (three alternating runs).
 fn each_on_the_pool<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync + Send) -> Vec<T> {
     #[cfg(any(not(target_arch = "wasm32"), target_feature = "atomics"))]
     {
