@@ -1,10 +1,10 @@
 // Node benchmark of the npm package: `reach` and `solve` on the quadrotor scenario in wasm
 // (median and min-max after warm-up; the call includes turning the result into JS objects,
 // for `reach` 19 MB of shapes into Float64Arrays), and the package's sizes; then the same calls
-// with the threaded build (`reachguard/threads`, a worker thread per core), loaded only after the
-// plain build's runs so that its idle pool cannot disturb them.
+// with the threaded build (`reachguard/threads`, a worker thread per core) in a child process.
 //   bash scripts/build-package.sh && node bench/node-bench.mjs [--quick] [--json OUT]
 // `scripts/bench.sh` runs it beside the native suite and puts the ratios in BENCHMARKS.md.
+import { execFileSync } from "node:child_process";
 import { readFileSync, writeFileSync } from "node:fs";
 import { gzipSync } from "node:zlib";
 import { join, dirname } from "node:path";
@@ -12,10 +12,39 @@ import { fileURLToPath } from "node:url";
 import { timeCalls } from "./stats.mjs";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
+if (process.argv.includes("--threaded-child")) await threadedChild();
 const { reach, solve } = await import(join(repo, "pkg", "node.mjs"));
 const scenario = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "utf8");
 const quick = process.argv.includes("--quick");
 const jsonAt = process.argv.indexOf("--json");
+
+/**
+ * The threaded build's figures, from a child process of its own (`--threaded-child`): its pool
+ * and the plain build's garbage then share nothing. There `solve` is timed first and `reach`
+ * with its 20 MB of arrays last, so that the collector's work on those arrays (on helper
+ * threads, beside the pool's two) does not fall into the other calls' timings.
+ */
+function threadedRun(quick) {
+  const args = [fileURLToPath(import.meta.url), "--threaded-child", ...(quick ? ["--quick"] : [])];
+  return JSON.parse(execFileSync(process.execPath, args, { maxBuffer: 1 << 26 }).toString());
+}
+
+async function threadedChild() {
+  const quick = process.argv.includes("--quick");
+  const threaded = await import(join(repo, "pkg", "threads", "node.mjs"));
+  const text = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "utf8");
+  const wasm = readFileSync(join(repo, "pkg", "threads", "reachguard_bg.wasm"));
+  const out = {
+    threads: threaded.threads,
+    solve: timeCalls(() => threaded.solve(text), quick ? 1 : 3, quick ? 1 : 30),
+    reachWithoutTubes: timeCalls(() => threaded.reach(text, { tubes: false }), 3, quick ? 1 : 30),
+    reach: timeCalls(() => threaded.reach(text), quick ? 1 : 3, quick ? 1 : 30),
+    wasmBytes: wasm.length,
+    wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
+  };
+  console.log(JSON.stringify(out));
+  process.exit(0);
+}
 
 /**
  * The floor of `reach`'s typed arrays, without the engine: plain JS allocating `Float64Array`s
@@ -51,16 +80,7 @@ const result = {
   wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
 };
 result.arrayFloor = arrayFloor(reach(scenario), quick);
-const threaded = await import(join(repo, "pkg", "threads", "node.mjs"));
-const threadedWasm = readFileSync(join(repo, "pkg", "threads", "reachguard_bg.wasm"));
-result.threads = {
-  threads: threaded.threads,
-  reach: timeCalls(() => threaded.reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
-  reachWithoutTubes: timeCalls(() => threaded.reach(scenario, { tubes: false }), 3, quick ? 1 : 30),
-  solve: timeCalls(() => threaded.solve(scenario), quick ? 1 : 3, quick ? 1 : 30),
-  wasmBytes: threadedWasm.length,
-  wasmGzipBytes: gzipSync(threadedWasm, { level: 9 }).length,
-};
+result.threads = threadedRun(quick);
 if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
 const t = result.threads;
 console.log(`threaded wasm (${t.threads} threads): reach ${t.reach.median.toFixed(1)} ms (without the tubes as arrays ${t.reachWithoutTubes.median.toFixed(1)} ms), solve ${t.solve.median.toFixed(1)} ms; ${t.wasmBytes} bytes (${t.wasmGzipBytes} gzipped)`);

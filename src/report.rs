@@ -11,6 +11,7 @@ use crate::ellipsoid::{Ellipsoid, Proximity};
 use crate::error::Result;
 use crate::linalg::{stable_order, Mat, Vector};
 use crate::reach::directions::{search_unit_direction, GaussianSteps};
+use crate::reach::parallel::{map_on_threads, thread_limit};
 use crate::reach::tube::ShapeKind;
 use crate::reach::{PositionExternals, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
@@ -343,17 +344,18 @@ fn hill_climb(start: &Vector, f: &dyn Fn(&Vector) -> f64) -> Vector {
 fn inner_distance(first: &AtSample<'_>, second: &AtSample<'_>, towards_second: &Vector) -> Result<f64> {
     let a = first.inner_candidates(towards_second)?;
     let b = second.inner_candidates(&(-towards_second))?;
-    let mut best = f64::INFINITY;
-    for ea in &a {
-        for eb in &b {
+    // The 36 distances are a tenth of a `reach`: a row of them per task, on the pool when
+    // there is one (the least is the same whichever order they come in).
+    let rows: Vec<&Ellipsoid> = a.iter().collect();
+    let least_per_row = map_on_threads(rows, thread_limit(), |ea| {
+        b.iter()
             // A pair whose distance did not converge proves nothing; the others still do.
-            let d = match ea.distance(eb) {
-                Ok(Proximity::Separated { upper, .. }) => upper,
-                Ok(Proximity::Intersecting { gap, .. }) => gap,
-                Err(_) => continue,
-            };
-            best = best.min(d);
-        }
-    }
-    Ok(best)
+            .filter_map(|eb| match ea.distance(eb) {
+                Ok(Proximity::Separated { upper, .. }) => Some(upper),
+                Ok(Proximity::Intersecting { gap, .. }) => Some(gap),
+                Err(_) => None,
+            })
+            .fold(f64::INFINITY, f64::min)
+    });
+    Ok(least_per_row.into_iter().fold(f64::INFINITY, f64::min))
 }
