@@ -12,11 +12,17 @@ import { fileURLToPath } from "node:url";
 import { timeCalls } from "./stats.mjs";
 
 const repo = join(dirname(fileURLToPath(import.meta.url)), "..");
-if (process.argv.includes("--threaded-child")) await threadedChild();
-const { reach, solve } = await import(join(repo, "pkg", "node.mjs"));
 const scenario = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "utf8");
 const quick = process.argv.includes("--quick");
 const jsonAt = process.argv.indexOf("--json");
+if (process.argv.includes("--threaded-child")) await threadedChild();
+const { reach, solve } = await import(join(repo, "pkg", "node.mjs"));
+
+/** `{ wasmBytes, wasmGzipBytes }` of the module at `parts` under the repository. */
+function moduleSizes(...parts) {
+  const wasm = readFileSync(join(repo, ...parts));
+  return { wasmBytes: wasm.length, wasmGzipBytes: gzipSync(wasm, { level: 9 }).length };
+}
 
 /**
  * The threaded build's figures, from a child process of its own (`--threaded-child`): its pool
@@ -24,23 +30,19 @@ const jsonAt = process.argv.indexOf("--json");
  * with its 20 MB of arrays last, so that the collector's work on those arrays (on helper
  * threads, beside the pool's two) does not fall into the other calls' timings.
  */
-function threadedRun(quick) {
+function threadedRun() {
   const args = [fileURLToPath(import.meta.url), "--threaded-child", ...(quick ? ["--quick"] : [])];
   return JSON.parse(execFileSync(process.execPath, args, { maxBuffer: 1 << 26 }).toString());
 }
 
 async function threadedChild() {
-  const quick = process.argv.includes("--quick");
   const threaded = await import(join(repo, "pkg", "threads", "node.mjs"));
-  const text = readFileSync(join(repo, "scenarios", "quadrotor-pair.json"), "utf8");
-  const wasm = readFileSync(join(repo, "pkg", "threads", "reachguard_bg.wasm"));
   const out = {
     threads: threaded.threads,
-    solve: timeCalls(() => threaded.solve(text), quick ? 1 : 3, quick ? 1 : 30),
-    reachWithoutTubes: timeCalls(() => threaded.reach(text, { tubes: false }), 3, quick ? 1 : 30),
-    reach: timeCalls(() => threaded.reach(text), quick ? 1 : 3, quick ? 1 : 30),
-    wasmBytes: wasm.length,
-    wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
+    solve: timeCalls(() => threaded.solve(scenario), quick ? 1 : 3, quick ? 1 : 30),
+    reachWithoutTubes: timeCalls(() => threaded.reach(scenario, { tubes: false }), 3, quick ? 1 : 30),
+    reach: timeCalls(() => threaded.reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
+    ...moduleSizes("pkg", "threads", "reachguard_bg.wasm"),
   };
   console.log(JSON.stringify(out));
   process.exit(0);
@@ -51,7 +53,7 @@ async function threadedChild() {
  * of the sizes a `reach` of `result`'s shapes returns and filling each from a WebAssembly
  * memory, as the module's copies do. `{ ...timing, bytes }`.
  */
-function arrayFloor(result, quick) {
+function arrayFloor(result) {
   const sizes = result.aircraft.flatMap((a) => ["centers", "goodCurves", "external", "internal"].map((k) => a[k].length));
   const total = sizes.reduce((x, y) => x + y, 0);
   const memory = new WebAssembly.Memory({ initial: Math.ceil((total * 8) / 65536) });
@@ -67,7 +69,6 @@ function arrayFloor(result, quick) {
   return { ...timeCalls(fill, 3, quick ? 1 : 30), bytes: total * 8 };
 }
 
-const wasm = readFileSync(join(repo, "pkg", "reachguard_bg.wasm"));
 const result = {
   node: process.version,
   reach: timeCalls(() => reach(scenario), quick ? 1 : 3, quick ? 1 : 30),
@@ -76,11 +77,10 @@ const result = {
   reachWithoutTubes: timeCalls(() => reach(scenario, { tubes: false }), 3, quick ? 1 : 30),
   reachWithCertificate: timeCalls(() => reach(scenario, { certificate: true }), 1, quick ? 1 : 10),
   solve: timeCalls(() => solve(scenario), quick ? 1 : 3, quick ? 1 : 30),
-  wasmBytes: wasm.length,
-  wasmGzipBytes: gzipSync(wasm, { level: 9 }).length,
+  ...moduleSizes("pkg", "reachguard_bg.wasm"),
 };
-result.arrayFloor = arrayFloor(reach(scenario), quick);
-result.threads = threadedRun(quick);
+result.arrayFloor = arrayFloor(reach(scenario));
+result.threads = threadedRun();
 if (jsonAt > 0) writeFileSync(process.argv[jsonAt + 1], JSON.stringify(result, null, 2));
 const t = result.threads;
 console.log(`threaded wasm (${t.threads} threads): reach ${t.reach.median.toFixed(1)} ms (without the tubes as arrays ${t.reachWithoutTubes.median.toFixed(1)} ms), solve ${t.solve.median.toFixed(1)} ms; ${t.wasmBytes} bytes (${t.wasmGzipBytes} gzipped)`);

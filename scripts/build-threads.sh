@@ -4,9 +4,11 @@
 # library rebuilt with them (nightly `-Z build-std`); then wasm-bindgen and wasm-opt with the
 # package's flags (Cargo.toml) plus threads.
 # Usage: scripts/build-threads.sh OUT_DIR
+#        scripts/build-threads.sh --clippy   (clippy -D warnings of the same build instead: the
+#                                             pool and allocator code is compiled only here)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:?usage: scripts/build-threads.sh OUT_DIR}
+out=${1:?usage: scripts/build-threads.sh OUT_DIR | --clippy}
 export PATH="$PWD/tools/node_modules/.bin:$HOME/.cargo/bin:$PATH"
 # RUSTFLAGS replaces .cargo/config.toml's wasm32 flags, so simd128 is named again. The link
 # arguments give the module an imported, shared memory of up to 4 GiB (wasm32's whole range;
@@ -21,8 +23,16 @@ export RUSTFLAGS="-C target-feature=+simd128,+atomics,+bulk-memory,+mutable-glob
 -C link-arg=--export=__wasm_init_tls -C link-arg=--export=__tls_size \
 -C link-arg=--export=__tls_align -C link-arg=--export=__tls_base \
 -Z unstable-options -C panic=immediate-abort"
+std=(-Z build-std=panic_abort,std -Z build-std-features=optimize_for_size)
+if [[ "$out" == --clippy ]]; then
+  # Nightly rustc warns that `atomics` is an unstable target feature: that line is not a lint.
+  cargo +nightly clippy --quiet --lib --target wasm32-unknown-unknown --profile wasm-release \
+    --target-dir target/wasm-threads-check "${std[@]}" -- -D warnings 2>&1 \
+    | { grep -v "unstable feature specified\|^  |\|^  = note\|^$" || true; }
+  exit
+fi
 cargo +nightly build --lib --target wasm32-unknown-unknown --profile wasm-release \
-  --target-dir target/wasm-threads -Z build-std=panic_abort,std -Z build-std-features=optimize_for_size
+  --target-dir target/wasm-threads "${std[@]}"
 mkdir -p "$out"
 wasm-bindgen --target web --out-dir "$out" --out-name reachguard \
   target/wasm-threads/wasm32-unknown-unknown/wasm-release/reachguard.wasm

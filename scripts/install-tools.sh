@@ -2,8 +2,8 @@
 # Installs what building and testing the wasm package needs, skipping what is there:
 # the wasm32 target, wasm-pack 0.15.1, wasm-bindgen-cli 0.2.130 (about 3 minutes each from
 # source), the nightly toolchain with the standard library's source (the threaded wasm build,
-# scripts/build-threads.sh, rebuilds std with atomics), the npm tools of tools/ (binaryen's wasm-opt, TypeScript, playwright-core) and
-# Debian's chromium for the browser tests (tests/browser/; playwright's own browser downloads
+# scripts/build-threads.sh, rebuilds std with atomics), the npm tools of tools/ (binaryen's
+# wasm-opt, TypeScript, playwright-core) and Debian's chromium for the browser tests (tests/browser/; playwright's own browser downloads
 # cannot work here).
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -11,9 +11,7 @@ echo "== cargo clippy --all-targets -- -D warnings (native, and the wasm32 API a
 cargo clippy --release --workspace --all-targets -- -D warnings
 cargo clippy --release --target wasm32-unknown-unknown --lib --test wasm -- -D warnings
 echo "== cargo clippy of the threaded wasm build (nightly, atomics: its pool and allocator code)"
-RUSTFLAGS="-C target-feature=+simd128,+atomics,+bulk-memory,+mutable-globals" cargo +nightly clippy --quiet \
-  --lib --target wasm32-unknown-unknown --profile wasm-release --target-dir target/wasm-threads-check \
-  -Z build-std=panic_abort,std -- -D warnings 2>&1 | { grep -v "unstable feature specified\|^  |\|^  = note\|^$" || true; }
+bash scripts/build-threads.sh --clippy
 echo "== cargo doc (every intra-doc link resolves)"
 RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --workspace --quiet
 echo "== cargo test --release"

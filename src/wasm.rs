@@ -501,8 +501,8 @@ fn drawings_to_js(mut drawings: Vec<AircraftDrawing>) -> Result<JsValue, Error> 
 
 /// Starts the pool of the threaded build on `workers` web workers (or Node worker threads), each
 /// of which has instantiated this module on the same shared memory and called
-/// [`run_pool_thread`]; returns the threads work then uses (the workers and the caller). Called
-/// by the package's threaded entry points, not by users.
+/// [`run_pool_thread`]; returns the threads work then uses (the pool's size). Called by the
+/// package's threaded entry points, not by users.
 #[cfg(target_feature = "atomics")]
 #[wasm_bindgen(js_name = "__startThreadPool")]
 pub fn start_thread_pool(workers: usize) -> usize {

@@ -61,7 +61,8 @@ describe("the page in www/, in headless Chromium", { timeout: 30 * 60_000 }, () 
       for (const { page, problems } of [plain, threaded]) await waitLoaded(page, problems);
       await assertReady(plain.page, "loading quadrotor-pair without isolation");
       assertNoProblems(plain.problems);
-      assert.deepEqual(await engineThreads(plain.page), { isolated: false, cores: (await engineThreads(plain.page)).cores, threads: 1 });
+      const engine = await engineThreads(plain.page);
+      assert.deepEqual(engine, { isolated: false, cores: engine.cores, threads: 1 });
       const [a, b] = [await readPlot(plain.page), await readPlot(threaded.page)];
       assert.equal(a.hash, b.hash, `the two builds drew different plots (pixel counts ${JSON.stringify(a.counts)} and ${JSON.stringify(b.counts)})`);
     } finally {
