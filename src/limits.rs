@@ -26,7 +26,9 @@ pub const MAX_WORK: f64 = 2e10;
 /// `directions * (samples + 1) * (n (n + 1) / 2 + n^2 + n)` (external shapes, internal factors,
 /// good curves); 800 MB. Within [`MAX_WORK`] a scenario could otherwise ask for tens of
 /// gigabytes (every aircraft at the direction and sample limits), more than a browser tab or a
-/// wasm32 module (4 GiB) can hold.
+/// wasm32 module (4 GiB) can hold. The package's `reach` needs at most two thirds as much again
+/// while it hands the shapes to JS: one aircraft's shapes of one kind at a time, unpacked to
+/// full `n x n` matrices in wasm memory.
 pub const MAX_STORED_NUMBERS: f64 = 1e8;
 /// Largest scenario text accepted (bytes).
 pub const MAX_INPUT_BYTES: usize = 4 << 20;

@@ -191,8 +191,8 @@ pub fn world_centers(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> V
 pub fn aircraft_reach(a: &PreparedAircraft, tube: &ReachTube, times: &[f64]) -> AircraftReach {
     AircraftReach {
         good_curves: tube.good_curves.clone(),
-        external: tube.full_shapes(ShapeKind::External),
-        internal: tube.full_shapes(ShapeKind::Internal),
+        external: tube.full_shapes(ShapeKind::External, thread_limit()),
+        internal: tube.full_shapes(ShapeKind::Internal, thread_limit()),
         ..aircraft_summary(a, tube, times)
     }
 }

@@ -12,6 +12,7 @@ use wasm_bindgen::JsCast;
 
 use crate::drawing::{draw, draw_tubes, AircraftDrawing, DrawingOptions, ShapeLayout, TubeArrays};
 use crate::error::{Error, ErrorCode};
+use crate::reach::parallel::thread_limit;
 use crate::reach::tube::ShapeKind;
 use crate::reach::ReachTube;
 use crate::report::{aircraft_summary, report_of, AircraftReach};
@@ -127,25 +128,15 @@ fn tubes_to_js(mut aircraft: Vec<AircraftReach>, tubes: Option<&[ReachTube]>) ->
     Ok(js)
 }
 
-/// Numbers unpacked per round of copies into JS in [`unpacked_to_js`] (a batch's runs): large
-/// enough that the copies' cost is the bytes, small enough to stay in cache (256 KiB).
-const UNPACK_CHUNK: usize = 32_768;
-
-/// A tube's shapes of `kind` as one `Float64Array` of full matrices (`[direction][sample]`),
-/// unpacked a run at a time into a small buffer and copied from there
-/// ([`ReachTube::for_each_unpacked_run`]): no second full-size array in wasm memory.
+/// A tube's shapes of `kind` as one `Float64Array` of full matrices (`[direction][sample]`):
+/// unpacked in wasm memory (on the threaded build's pool) and copied into JS in one piece,
+/// which JS does without zeroing the new array first. Against unpacking runs into a small
+/// buffer and copying each into a zeroed array: the quadrotor `reach` 1.4-2.2 ms faster in
+/// the plain build, 1.7-8 ms in the threaded one (two builds called in turn in one Node
+/// process, 60-80 calls each, 2026-12-21), and 3 KB less gzipped package; the cost is one
+/// array's worth (at most half a tube's shapes) more wasm memory for the call.
 fn unpacked_to_js(tube: &ReachTube, kind: ShapeKind) -> Float64Array {
-    if kind == ShapeKind::Internal && tube.internal.is_empty() {
-        return Float64Array::new_with_length(0);
-    }
-    let (nn, samples) = (tube.n * tube.n, tube.sample_count());
-    let out = Float64Array::new_with_length((tube.direction_count * samples * nn) as u32);
-    let run = UNPACK_CHUNK / (crate::reach::lanes::LANES * nn).max(1);
-    tube.for_each_unpacked_run(kind, run, &mut |d, k0, values| {
-        let at = ((d * samples + k0) * nn) as u32;
-        out.subarray(at, at + values.len() as u32).copy_from(values);
-    });
-    out
+    Float64Array::from(tube.full_shapes(kind, thread_limit()).as_slice())
 }
 
 /// Replaces the per-sample arrays of every certificate pair by `Float64Array`s.

@@ -645,66 +645,35 @@ impl ReachTube {
         shape
     }
 
-    /// The shapes of `kind` as full column-major `n x n` matrices (the layout of
-    /// [`crate::report::LAYOUT`]), handed to `f(d, k0, run)` in runs: `run` holds direction `d`'s
-    /// shapes at samples `k0, k0 + 1, ..`, at most `max_samples` of them. A batch's lane blocks
-    /// are read once per sample, each lane's run written from there (reading one direction's
-    /// shapes across the samples would fetch every block once per lane).
-    pub fn for_each_unpacked_run(
-        &self,
-        kind: ShapeKind,
-        max_samples: usize,
-        f: &mut dyn FnMut(usize, usize, &[f64]),
-    ) {
-        let storage = self.storage(kind);
-        if storage.is_empty() {
-            return;
-        }
-        let (nn, samples, max_samples) = (self.n * self.n, self.sample_count(), max_samples.max(1));
-        let present = present_slots(&self.full_slots(kind));
-        // Zeros where the structural zeros go, never written over.
-        let mut runs = vec![0.0; LANES * max_samples * nn];
-        for b in 0..self.direction_count.div_ceil(LANES) {
-            let lanes = (self.direction_count - b * LANES).min(LANES);
-            for k0 in (0..samples).step_by(max_samples) {
-                let count = (samples - k0).min(max_samples);
-                for (j, k) in (k0..k0 + count).enumerate() {
-                    let values = self.packed_block(kind, b, k);
-                    for t in 0..lanes {
-                        unpack_lane(&mut runs[(t * max_samples + j) * nn..][..nn], &values, &present, t);
-                    }
-                }
-                for t in 0..lanes {
-                    f(b * LANES + t, k0, &runs[t * max_samples * nn..][..count * nn]);
-                }
-            }
-        }
-    }
-
     /// Every shape of `kind` as full column-major matrices, `[direction][sample][n * n]`
-    /// (empty for the internal shapes of an outer-only tube).
-    pub fn full_shapes(&self, kind: ShapeKind) -> Vec<f64> {
+    /// (empty for the internal shapes of an outer-only tube), unpacked a batch of [`LANES`]
+    /// directions per task on at most `threads` threads ([`map_on_threads`]; the same bits on
+    /// any number).
+    pub fn full_shapes(&self, kind: ShapeKind, threads: usize) -> Vec<f64> {
         if self.storage(kind).is_empty() {
             return Vec::new();
         }
-        let (nn, samples) = (self.n * self.n, self.sample_count());
+        let run = self.sample_count() * self.n * self.n;
         let present = present_slots(&self.full_slots(kind));
-        let mut out = Vec::with_capacity(self.direction_count * samples * nn);
-        // A batch at a time into a buffer, block by block (every block read once), then its
-        // directions appended in order: the output is never zeroed first (the buffer is, once,
-        // for the structural zeros, which are never written over).
-        let mut batch = vec![0.0; LANES * samples * nn];
-        for b in 0..self.direction_count.div_ceil(LANES) {
-            let lanes = (self.direction_count - b * LANES).min(LANES);
-            for k in 0..samples {
-                let block = self.packed_block(kind, b, k);
-                for t in 0..lanes {
-                    unpack_lane(&mut batch[(t * samples + k) * nn..][..nn], &block, &present, t);
-                }
-            }
-            out.extend_from_slice(&batch[..lanes * samples * nn]);
-        }
+        // Zeros where the structural zeros go, never written over.
+        let mut out = vec![0.0; self.direction_count * run];
+        let batches: Vec<_> = out.chunks_mut(LANES * run).enumerate().collect();
+        map_on_threads(batches, threads, |(b, shapes)| self.unpack_batch(kind, b, &present, shapes));
         out
+    }
+
+    /// Batch `b`'s shapes of `kind` as full matrices into `shapes` (its directions' runs of
+    /// samples, in order), at the `present` positions alone. Every lane block is read once,
+    /// each of its lanes written from there (reading one direction's shapes across the samples
+    /// would fetch every block once per lane).
+    fn unpack_batch(&self, kind: ShapeKind, b: usize, present: &[(usize, usize)], shapes: &mut [f64]) {
+        let (nn, samples) = (self.n * self.n, self.sample_count());
+        for k in 0..samples {
+            let block = self.packed_block(kind, b, k);
+            for (t, run) in shapes.chunks_exact_mut(samples * nn).enumerate() {
+                unpack_lane(&mut run[k * nn..][..nn], &block, present, t);
+            }
+        }
     }
 
     /// The external shape for direction `d` at sample `k`, packed (a copy).
@@ -1145,8 +1114,8 @@ mod tests {
             assert_eq!(bits(&factors.external), bits(&shapes.external));
             assert_eq!(bits(&factors.good_curves), bits(&shapes.good_curves));
             assert_eq!(
-                bits(&factors.full_shapes(ShapeKind::Internal)),
-                bits(&shapes.full_shapes(ShapeKind::Internal))
+                bits(&factors.full_shapes(ShapeKind::Internal, 1)),
+                bits(&shapes.full_shapes(ShapeKind::Internal, 1))
             );
             for k in [0, 7, factors.sample_count() - 1] {
                 let l = Vector::from_fn(
@@ -1189,13 +1158,10 @@ mod tests {
                     expected.extend(packing.full_to_packed.iter().map(|&e| packed[e]));
                 }
             }
-            assert_eq!(bits(&tube.full_shapes(kind)), bits(&expected));
-            // Runs of any length give the same numbers in the same places.
-            let mut runs = vec![f64::NAN; expected.len()];
-            tube.for_each_unpacked_run(kind, 5, &mut |d, k0, run| {
-                runs[(d * samples + k0) * n * n..][..run.len()].copy_from_slice(run);
-            });
-            assert_eq!(bits(&runs), bits(&expected));
+            // Any number of threads gives the same numbers in the same places.
+            for threads in [1, 2, 3] {
+                assert_eq!(bits(&tube.full_shapes(kind, threads)), bits(&expected), "{threads} threads");
+            }
         }
         // The padding lanes of the last batch repeat its last direction.
         let (start, lane) = tube.shape_lanes(ShapeKind::External, count - 1, 4);
