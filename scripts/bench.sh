@@ -48,6 +48,11 @@ target/release/examples/bench_suite --out "$out" $quick
 echo "== bench: wasm in Node"
 node bench/node-bench.mjs $quick --json "$out/wasm-fixed.json"
 node bench/wasm-sweep.mjs "$out" "$point_runs"
+# Not part of the report: the A/B tool for comparing builds (bench/ab.mjs), kept from rotting.
+if [[ -n "$quick" ]]; then
+  node bench/ab.mjs reach 1 pkg pkg
+  node bench/ab.mjs --threads arrays 1 pkg
+fi
 
 echo "== bench: instruction counts (cachegrind)"
 node bench/count.mjs "$out/counts.json" $quick
