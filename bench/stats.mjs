@@ -1,9 +1,11 @@
-// Timing statistics shared by the Node and browser benchmarks: `{ median, min, max, runs }` (ms).
+// Timing statistics shared by the Node and browser benchmarks: `{ median, min, max, q1, q3,
+// runs }` (ms).
 
-/** Statistics of a list of timings (ms). */
+/** Statistics of a list of timings (ms); `q1` and `q3` the quartiles. */
 export function stats(values) {
   const sorted = [...values].sort((a, b) => a - b);
-  return { median: sorted[Math.floor(sorted.length / 2)], min: sorted[0], max: sorted.at(-1), runs: sorted.length };
+  const at = (fraction) => sorted[Math.floor(sorted.length * fraction)];
+  return { median: at(0.5), min: sorted[0], max: sorted.at(-1), q1: at(0.25), q3: at(0.75), runs: sorted.length };
 }
 
 /** Times `fn` `runs` times after `warmup` untimed calls. */

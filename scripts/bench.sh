@@ -51,7 +51,7 @@ node bench/wasm-sweep.mjs "$out" "$point_runs"
 # Not part of the report: the A/B tool for comparing builds (bench/ab.mjs), kept from rotting.
 if [[ -n "$quick" ]]; then
   node bench/ab.mjs reach 1 pkg pkg
-  node bench/ab.mjs --threads arrays 1 pkg
+  node bench/ab.mjs --threads reach-arrays 1 pkg
 fi
 
 echo "== bench: instruction counts (cachegrind)"
