@@ -133,7 +133,7 @@ fn tubes_to_js(mut aircraft: Vec<AircraftReach>, tubes: Option<&[ReachTube]>) ->
 /// which JS does without zeroing the new array first. Against unpacking runs into a small
 /// buffer and copying each into a zeroed array: the quadrotor `reach` 1.4-2.2 ms faster in
 /// the plain build, 1.7-8 ms in the threaded one (two builds called in turn in one Node
-/// process, 60-80 calls each, 2026-12-21), and 3 KB less gzipped package; the cost is one
+/// process, 60-80 calls each, 2026-12-21), and 251 bytes less gzipped module; the cost is one
 /// array's worth (at most half a tube's shapes) more wasm memory for the call.
 fn unpacked_to_js(tube: &ReachTube, kind: ShapeKind) -> Float64Array {
     Float64Array::from(tube.full_shapes(kind, thread_limit()).as_slice())

@@ -21,6 +21,11 @@ fn the_interval_bound_holds_between_samples_fixedwing() {
 }
 
 #[test]
+fn the_least_clamped_diagonal_is_its_scalar_definition_bit_for_bit() {
+    common::kernels::check_least_clamped_diagonal();
+}
+
+#[test]
 fn reported_margins_are_below_the_true_margins() {
     for name in ["quadrotor-pair", "fixedwing-pair"] {
         let prepared = common::scenario(name);

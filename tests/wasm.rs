@@ -34,6 +34,11 @@ fn the_interval_bound_holds_between_samples() {
     common::verifier::check_scenario("fixedwing-pair");
 }
 
+#[wasm_bindgen_test]
+fn the_least_clamped_diagonal_is_its_scalar_definition_bit_for_bit() {
+    common::kernels::check_least_clamped_diagonal();
+}
+
 fn error_code(e: JsValue) -> String {
     js_sys::Reflect::get(&e, &"code".into()).unwrap().as_string().unwrap()
 }

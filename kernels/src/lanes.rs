@@ -412,7 +412,10 @@ pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out:
     least_clamped_diagonal_baseline(blocks, diagonal, out);
 }
 
-/// [`least_clamped_diagonal`] for the target's default instruction set.
+/// [`least_clamped_diagonal`] for the target's default instruction set. In wasm two lanes per
+/// instruction, written out: LLVM keeps the clamp-then-minimum scalar there (the solve's
+/// verifier spent about 4% of a plain-wasm quadrotor `solve` in it).
+#[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
 #[inline(always)]
 fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
     for (o, &e) in out.iter_mut().zip(diagonal) {
@@ -424,6 +427,29 @@ fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize],
             }
         }
         *o = lane_minimum(least);
+    }
+}
+
+/// [`least_clamped_diagonal`] in wasm `simd128`, the bits of the portable loop: `pmax(0, x)` is
+/// `0 < x ? x : 0`, [`clamped`] (NaN and -0.0 to +0.0), and `pmin(m, x)` is `x < m ? x : m`.
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+#[inline(always)]
+fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
+    use core::arch::wasm32::{f64x2, f64x2_extract_lane, f64x2_pmax, f64x2_pmin, v128};
+    let zero = f64x2(0.0, 0.0);
+    for (o, &e) in out.iter_mut().zip(diagonal) {
+        let mut least: [v128; LANES / 2] = [f64x2(f64::INFINITY, f64::INFINITY); LANES / 2];
+        for b in 0..blocks.batches {
+            for (m, pair) in least.iter_mut().zip(blocks.entry(b, e).chunks_exact(2)) {
+                *m = f64x2_pmin(*m, f64x2_pmax(zero, f64x2(pair[0], pair[1])));
+            }
+        }
+        let mut lanes = ZERO;
+        for (pair, m) in lanes.chunks_exact_mut(2).zip(&least) {
+            pair[0] = f64x2_extract_lane::<0>(*m);
+            pair[1] = f64x2_extract_lane::<1>(*m);
+        }
+        *o = lane_minimum(lanes);
     }
 }
 

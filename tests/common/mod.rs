@@ -11,6 +11,7 @@ use reachguard::scenario::{parse_scenario, prepare, PreparedScenario};
 pub type Mat = DMatrix<f64>;
 pub type Vector = DVector<f64>;
 
+pub mod kernels;
 pub mod soundness;
 pub mod synthesis;
 pub mod tightness;
