@@ -28,6 +28,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::math;
 use super::quadrotor::GRAVITY;
 use super::LinearizedModel;
 use crate::error::{Error, ErrorCode, Result};
@@ -137,9 +138,9 @@ const LINEARISATION_STEP: f64 = 1e-3;
 /// Logistic function `1 / (1 + exp(-t))`, written so that no branch overflows.
 fn logistic(t: f64) -> f64 {
     if t >= 0.0 {
-        1.0 / (1.0 + libm::exp(-t))
+        1.0 / (1.0 + math::exp(-t))
     } else {
-        let e = libm::exp(t);
+        let e = math::exp(t);
         e / (1.0 + e)
     }
 }
@@ -180,9 +181,9 @@ fn derivative_with_prop(
     let [_, _, vu, vw, q, theta] = *x;
     let va2 = vu * vu + vw * vw;
     let va = va2.sqrt();
-    let alpha = libm::atan2(vw, vu);
-    let (sa, ca) = (libm::sin(alpha), libm::cos(alpha));
-    let (st, ct) = (libm::sin(theta), libm::cos(theta));
+    let alpha = math::atan2(vw, vu);
+    let (sa, ca) = (math::sin(alpha), math::cos(alpha));
+    let (st, ct) = (math::sin(theta), math::cos(theta));
 
     let sigma = stall_blend(p, alpha);
     let linear_lift = p.c_l0 + p.c_l_alpha * alpha;
@@ -238,7 +239,7 @@ pub struct Trim {
 
 /// The level-flight state `(0, 0, Va cos(alpha), Va sin(alpha), 0, alpha)`.
 fn level_state(airspeed: f64, alpha: f64) -> [f64; 6] {
-    [0.0, 0.0, airspeed * libm::cos(alpha), airspeed * libm::sin(alpha), 0.0, alpha]
+    [0.0, 0.0, airspeed * math::cos(alpha), airspeed * math::sin(alpha), 0.0, alpha]
 }
 
 /// Trim residual for unknowns `(alpha, delta_e, s)`, `s = delta_t^2`: `(u', w', q' Jy / (m c))`
@@ -407,8 +408,8 @@ pub fn level_trim(p: &AerosondeParams, airspeed: f64) -> Result<Trim> {
         theta: alpha,
         delta_e,
         delta_t,
-        u: airspeed * libm::cos(alpha),
-        w: airspeed * libm::sin(alpha),
+        u: airspeed * math::cos(alpha),
+        w: airspeed * math::sin(alpha),
     })
 }
 

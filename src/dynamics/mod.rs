@@ -4,6 +4,7 @@
 pub mod discretize;
 pub mod fixedwing;
 pub mod lti;
+mod math;
 pub mod quadrotor;
 
 pub use lti::LinearSystem;
