@@ -412,9 +412,8 @@ pub fn least_clamped_diagonal(blocks: SampleBlocks<'_>, diagonal: &[usize], out:
     least_clamped_diagonal_baseline(blocks, diagonal, out);
 }
 
-/// [`least_clamped_diagonal`] for the target's default instruction set. In wasm two lanes per
-/// instruction, written out: LLVM keeps the clamp-then-minimum scalar there (the solve's
-/// verifier spent about 4% of a plain-wasm quadrotor `solve` in it).
+/// [`least_clamped_diagonal`] for the target's default instruction set (in wasm `simd128`, the
+/// copy below).
 #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
 #[inline(always)]
 fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
@@ -430,8 +429,10 @@ fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize],
     }
 }
 
-/// [`least_clamped_diagonal`] in wasm `simd128`, the bits of the portable loop: `pmax(0, x)` is
-/// `0 < x ? x : 0`, [`clamped`] (NaN and -0.0 to +0.0), and `pmin(m, x)` is `x < m ? x : m`.
+/// [`least_clamped_diagonal`] in wasm `simd128`, two lanes per instruction written out: LLVM
+/// keeps the portable loop's clamp-then-minimum scalar there (about 4% of a plain-wasm quadrotor
+/// `solve`). The same bits: `pmax(0, x)` is `0 < x ? x : 0`, [`clamped`] (NaN and -0.0 to
+/// +0.0), and `pmin(m, x)` is `x < m ? x : m`.
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 #[inline(always)]
 fn least_clamped_diagonal_baseline(blocks: SampleBlocks<'_>, diagonal: &[usize], out: &mut [f64]) {
