@@ -27,6 +27,9 @@ pub enum ErrorCode {
     LimitExceeded,
     /// A numerical computation failed (for example a trim that does not converge).
     Numerical,
+    /// The engine cannot run the call at all: a thread of the threaded wasm build's pool
+    /// stopped (an engine bug), so the module has to be loaded again. Never caused by input.
+    Internal,
 }
 
 impl ErrorCode {
@@ -42,6 +45,7 @@ impl ErrorCode {
             ErrorCode::OutOfRange => "out_of_range",
             ErrorCode::LimitExceeded => "limit_exceeded",
             ErrorCode::Numerical => "numerical",
+            ErrorCode::Internal => "internal",
         }
     }
 }

@@ -12,7 +12,7 @@ use wasm_bindgen::JsCast;
 
 use crate::drawing::{draw, draw_tubes, AircraftDrawing, DrawingOptions, ShapeLayout, TubeArrays};
 use crate::error::{Error, ErrorCode};
-use crate::reach::parallel::thread_limit;
+use crate::reach::parallel::guarded_feed;
 use crate::reach::tube::ShapeKind;
 use crate::reach::ReachTube;
 use crate::report::{aircraft_summary, report_of, AircraftReach};
@@ -37,6 +37,45 @@ fn into_error(e: Error) -> JsValue {
 
 fn internal(message: impl std::fmt::Display) -> Error {
     Error::new(ErrorCode::Numerical, format!("cannot build the result: {message}"))
+}
+
+/// `compute(send)` where a stopped pool thread of the threaded build cannot leave the call
+/// waiting, with `take` of every array it sends, here, as they come ([`guarded_feed`]): every
+/// computation that may use the pool goes through here, the conversions to JS values (which
+/// cannot cross threads) stay on the calling thread.
+fn on_pool<T: Send + 'static>(
+    compute: impl FnOnce(&dyn Fn(Vec<f64>)) -> Result<T, Error> + Send + 'static,
+    take: impl FnMut(Vec<f64>),
+) -> Result<T, Error> {
+    guarded_feed(compute, take).map_err(|_| {
+        Error::new(
+            ErrorCode::Internal,
+            "a thread of the engine's pool stopped (an engine bug, please report it): load the module again",
+        )
+    })?
+}
+
+/// Every shape of `tubes` as full matrices ([`crate::report::LAYOUT`]), to `send`: each tube's
+/// external, then its internal ones. Unpacked in wasm memory and copied into JS in one piece
+/// ([`shapes_to_js`]), which JS does without zeroing the new array first. Against unpacking
+/// runs into a small buffer and copying each into a zeroed array: the quadrotor `reach` 1.4-2.2
+/// ms faster in the plain build, 1.7-8 ms in the threaded one (two builds called in turn in one
+/// Node process, 60-80 calls each, 2026-12-21), and 251 bytes less gzipped module. In the
+/// threaded build one pool thread unpacks the next array while the caller copies this one:
+/// unpacking on both pool threads at once was 0.5-1 ms slower (median of 300-400 alternating
+/// calls), three threads then competing for two cores. The cost is up to two arrays' worth
+/// (a tube's shapes) more wasm memory for the call.
+fn send_full_shapes(tubes: &[ReachTube], send: &dyn Fn(Vec<f64>)) {
+    for tube in tubes {
+        for kind in [ShapeKind::External, ShapeKind::Internal] {
+            send(tube.full_shapes(kind, 1));
+        }
+    }
+}
+
+/// The arrays [`send_full_shapes`] sent, as `Float64Array`s (pushed onto `arrays`).
+fn shapes_to_js(arrays: &mut Vec<Float64Array>) -> impl FnMut(Vec<f64>) + '_ {
+    |shapes| arrays.push(Float64Array::from(shapes.as_slice()))
 }
 
 /// A scenario from a JSON string or a JS object; errors name the field. An object goes through
@@ -106,37 +145,26 @@ fn get(target: &JsValue, key: &str) -> Result<JsValue, Error> {
 }
 
 /// Aircraft reports as a JS array with their bulk numbers as `Float64Array`s: `centers` from
-/// the reports, good curves and shapes (full matrices, [`crate::report::LAYOUT`]) from `tubes`,
-/// or empty arrays without them.
-fn tubes_to_js(mut aircraft: Vec<AircraftReach>, tubes: Option<&[ReachTube]>) -> Result<JsValue, Error> {
+/// the reports, good curves from `tubes` and shapes from `shapes` (each tube's external and
+/// internal ones, [`send_full_shapes`]); empty arrays where they have none.
+fn tubes_to_js(
+    mut aircraft: Vec<AircraftReach>,
+    tubes: &[ReachTube],
+    shapes: &mut std::vec::IntoIter<Float64Array>,
+) -> Result<JsValue, Error> {
     let centers: Vec<Vec<f64>> = aircraft.iter_mut().map(|a| std::mem::take(&mut a.centers)).collect();
     let js = to_js(&aircraft)?;
     let list = Array::from(&js);
+    let mut next_shapes = || shapes.next().unwrap_or_else(|| Float64Array::new_with_length(0));
     for (i, centers) in centers.iter().enumerate() {
         let target = list.get(i as u32);
-        let tube = tubes.and_then(|t| t.get(i));
-        let good_curves = tube.map_or(&[][..], |t| t.good_curves.as_slice());
-        let unpacked = |kind| match tube {
-            Some(tube) => unpacked_to_js(tube, kind),
-            None => Float64Array::new_with_length(0),
-        };
+        let good_curves = tubes.get(i).map_or(&[][..], |t| t.good_curves.as_slice());
         set(&target, "centers", &Float64Array::from(centers.as_slice()).into())?;
         set(&target, "goodCurves", &Float64Array::from(good_curves).into())?;
-        set(&target, "external", &unpacked(ShapeKind::External).into())?;
-        set(&target, "internal", &unpacked(ShapeKind::Internal).into())?;
+        set(&target, "external", &next_shapes().into())?;
+        set(&target, "internal", &next_shapes().into())?;
     }
     Ok(js)
-}
-
-/// A tube's shapes of `kind` as one `Float64Array` of full matrices (`[direction][sample]`):
-/// unpacked in wasm memory (on the threaded build's pool) and copied into JS in one piece,
-/// which JS does without zeroing the new array first. Against unpacking runs into a small
-/// buffer and copying each into a zeroed array: the quadrotor `reach` 1.4-2.2 ms faster in
-/// the plain build, 1.7-8 ms in the threaded one (two builds called in turn in one Node
-/// process, 60-80 calls each, 2026-12-21), and 251 bytes less gzipped module; the cost is one
-/// array's worth (at most half a tube's shapes) more wasm memory for the call.
-fn unpacked_to_js(tube: &ReachTube, kind: ShapeKind) -> Float64Array {
-    Float64Array::from(tube.full_shapes(kind, thread_limit()).as_slice())
 }
 
 /// Replaces the per-sample arrays of every certificate pair by `Float64Array`s.
@@ -210,46 +238,77 @@ fn compute_options(options: &JsValue) -> Result<ComputeOptionsJs, Error> {
     parse_json(&json_text(options, "the options are an object")?)
 }
 
-/// The projections of `tubes` for each of `draws`, as `AircraftDrawing[][]`.
-fn drawings_js(
+/// The projections of `tubes` for each of `draws` (`AircraftDrawing[][]` once in JS).
+fn drawings_of(
     aircraft: &[PreparedAircraft],
     tubes: &[ReachTube],
     times: &[f64],
     draws: &[DrawingOptionsJs],
-) -> Result<JsValue, Error> {
-    let list = Array::new();
+) -> Result<Vec<Vec<AircraftDrawing>>, Error> {
     let position = aircraft.first().map(|a| a.model.position_axes.as_slice());
-    for (i, d) in draws.iter().enumerate() {
-        let draw_one = || -> Result<JsValue, Error> {
-            let options =
-                DrawingOptions { axes: d.axes.resolve(position)?, points: d.points, stride: d.stride };
-            drawings_to_js(draw_tubes(aircraft, tubes, times, &options)?)
-        };
-        list.push(&draw_one().map_err(|e| e.at(&format!("draw[{i}]")))?);
+    let draw_one = |d: &DrawingOptionsJs| -> Result<Vec<AircraftDrawing>, Error> {
+        let options = DrawingOptions { axes: d.axes.resolve(position)?, points: d.points, stride: d.stride };
+        draw_tubes(aircraft, tubes, times, &options)
+    };
+    draws.iter().enumerate().map(|(i, d)| draw_one(d).map_err(|e| e.at(&format!("draw[{i}]")))).collect()
+}
+
+fn drawing_lists_to_js(lists: Vec<Vec<AircraftDrawing>>) -> Result<JsValue, Error> {
+    let list = Array::new();
+    for drawings in lists {
+        list.push(&drawings_to_js(drawings)?);
     }
     Ok(list.into())
+}
+
+/// What `reach` computes, before it is converted to JS values.
+struct Reached {
+    report: crate::report::ReachReport,
+    tubes: Vec<ReachTube>,
+    certificate: Option<Certificate>,
+    drawings: Vec<Vec<AircraftDrawing>>,
 }
 
 fn reach_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
     let arrays = options.tubes.unwrap_or(true);
-    // Every shape goes out as an array: formed as the tubes are computed, not from factors.
-    let tubes =
-        if arrays { compute_tubes_with_shapes } else { compute_tubes }(&prepared, &prepared.aircraft)?;
-    let mut report = report_of(&prepared, &tubes, false)?;
-    let with_tubes = arrays.then_some(tubes.as_slice());
-    let aircraft = tubes_to_js(std::mem::take(&mut report.aircraft), with_tubes)?;
-    let js = to_js(&report)?;
+    let mut shapes = Vec::new();
+    let mut reached =
+        on_pool(move |send| reached(&prepared, &options, arrays, send), shapes_to_js(&mut shapes))?;
+    let with_tubes = if arrays { reached.tubes.as_slice() } else { &[] };
+    let aircraft =
+        tubes_to_js(std::mem::take(&mut reached.report.aircraft), with_tubes, &mut shapes.into_iter())?;
+    let js = to_js(&reached.report)?;
     set(&js, "aircraft", &aircraft)?;
-    if options.certificate {
-        let certificate = certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?;
-        set(&js, "certificate", &certificate_to_js(&certificate)?)?;
+    if let Some(certificate) = &reached.certificate {
+        set(&js, "certificate", &certificate_to_js(certificate)?)?;
     }
-    if !options.draw.is_empty() {
-        set(&js, "drawings", &drawings_js(&prepared.aircraft, &tubes, &report.times, &options.draw)?)?;
+    if !reached.drawings.is_empty() {
+        set(&js, "drawings", &drawing_lists_to_js(reached.drawings)?)?;
     }
     Ok(js)
+}
+
+/// `reach`'s computation; with `arrays`, every shape sent as full matrices as well.
+fn reached(
+    prepared: &PreparedScenario,
+    options: &ComputeOptionsJs,
+    arrays: bool,
+    send: &dyn Fn(Vec<f64>),
+) -> Result<Reached, Error> {
+    // Every shape goes out as an array: formed as the tubes are computed, not from factors.
+    let tubes = if arrays { compute_tubes_with_shapes } else { compute_tubes }(prepared, &prepared.aircraft)?;
+    let report = report_of(prepared, &tubes, false)?;
+    let certificate = match options.certificate {
+        true => Some(certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?),
+        false => None,
+    };
+    let drawings = drawings_of(&prepared.aircraft, &tubes, &report.times, &options.draw)?;
+    if arrays {
+        send_full_shapes(&tubes, send);
+    }
+    Ok(Reached { report, tubes, certificate, drawings })
 }
 
 /// The certificate of the scenario's original control sets (`Certificate`): the same as
@@ -265,8 +324,14 @@ pub fn certify_scenario(
 
 fn certify_js(scenario: JsValue) -> Result<JsValue, Error> {
     let prepared = prepared_from(scenario)?;
-    let tubes = compute_outer_tubes(&prepared, &prepared.aircraft)?;
-    certificate_to_js(&certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])?)
+    let certificate = on_pool(
+        move |_| {
+            let tubes = compute_outer_tubes(&prepared, &prepared.aircraft)?;
+            certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[])
+        },
+        drop,
+    )?;
+    certificate_to_js(&certificate)
 }
 
 fn certificate_to_js(certificate: &Certificate) -> Result<JsValue, Error> {
@@ -285,36 +350,44 @@ pub fn solve(
     solve_js(scenario, options).map_err(into_error)
 }
 
+/// What `solve` computes, before it is converted to JS values.
+struct Solved {
+    run: crate::solve::SolveRun,
+    prepared: PreparedScenario,
+    initial_tubes: Vec<ReachTube>,
+    /// The aircraft with their synthesised control sets and their full tubes, if Part II solved
+    /// and the tubes or drawings are asked for.
+    finals: Option<(Vec<PreparedAircraft>, Vec<ReachTube>)>,
+    /// `[initial, final]` drawings, `final` empty without final tubes.
+    drawings: [Vec<Vec<AircraftDrawing>>; 2],
+}
+
 fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     let options = compute_options(&options)?;
     let prepared = prepared_from(scenario)?;
     let with_tubes = options.tubes.unwrap_or(false);
-    let shown = with_tubes || !options.draw.is_empty();
-    let run = solve_core(&prepared, if shown { InitialTubes::Full } else { InitialTubes::Outer })?;
-    let js = to_js(&run.report)?;
-    certificate_arrays_to_js(&get(&js, "initial")?, &run.report.initial.pairs)?;
-    if let Some(c) = &run.report.final_certificate {
+    let drawn = !options.draw.is_empty();
+    // With `tubes`, the initial tubes' shapes and then the final ones'.
+    let mut shapes = Vec::new();
+    let solved = on_pool(
+        move |send| solved(prepared, &options, (with_tubes, drawn), send),
+        shapes_to_js(&mut shapes),
+    )?;
+    let js = to_js(&solved.run.report)?;
+    certificate_arrays_to_js(&get(&js, "initial")?, &solved.run.report.initial.pairs)?;
+    if let Some(c) = &solved.run.report.final_certificate {
         certificate_arrays_to_js(&get(&js, "finalCertificate")?, &c.pairs)?;
     }
-    if !shown {
-        return Ok(js);
-    }
-    let times = prepared.grid.times();
-    // The rounds verify outer-only tubes; what is output gets its internal sets too.
-    let finals = match &run.final_tubes {
-        Some((aircraft, _outer)) => Some((aircraft, compute_tubes(&prepared, aircraft)?)),
-        None => None,
-    };
+    let times = solved.prepared.grid.times();
     if with_tubes {
-        let of = |aircraft: &[PreparedAircraft], tubes: &[ReachTube]| {
-            tubes_to_js(
-                aircraft.iter().zip(tubes).map(|(a, t)| aircraft_summary(a, t, &times)).collect(),
-                Some(tubes),
-            )
+        let mut shapes = shapes.into_iter();
+        let mut of = |aircraft: &[PreparedAircraft], tubes: &[ReachTube]| {
+            let summaries = aircraft.iter().zip(tubes).map(|(a, t)| aircraft_summary(a, t, &times)).collect();
+            tubes_to_js(summaries, tubes, &mut shapes)
         };
         let tubes = Object::new();
-        set(&tubes, "initial", &of(&prepared.aircraft, &run.initial_tubes)?)?;
-        let finals_js = match &finals {
+        set(&tubes, "initial", &of(&solved.prepared.aircraft, &solved.initial_tubes)?)?;
+        let finals_js = match &solved.finals {
             Some((aircraft, tubes)) => of(aircraft, tubes)?,
             None => JsValue::NULL,
         };
@@ -322,21 +395,90 @@ fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
         set(&tubes, "times", &Float64Array::from(times.as_slice()).into())?;
         set(&js, "tubes", &tubes)?;
     }
-    if !options.draw.is_empty() {
+    if drawn {
+        let [initial, finals] = solved.drawings;
         let drawings = Object::new();
-        set(
-            &drawings,
-            "initial",
-            &drawings_js(&prepared.aircraft, &run.initial_tubes, &times, &options.draw)?,
-        )?;
-        let finals_js = match &finals {
-            Some((aircraft, tubes)) => drawings_js(aircraft, tubes, &times, &options.draw)?,
+        set(&drawings, "initial", &drawing_lists_to_js(initial)?)?;
+        let finals_js = match solved.finals {
+            Some(_) => drawing_lists_to_js(finals)?,
             None => JsValue::NULL,
         };
         set(&drawings, "final", &finals_js)?;
         set(&js, "drawings", &drawings)?;
     }
     Ok(js)
+}
+
+/// `solve`'s computation; with `(tubes, drawn)`, the tubes it outputs (and their drawings) as
+/// well, their shapes sent with `tubes`: the initial tubes', then the final ones'.
+fn solved(
+    prepared: PreparedScenario,
+    options: &ComputeOptionsJs,
+    (tubes, drawn): (bool, bool),
+    send: &dyn Fn(Vec<f64>),
+) -> Result<Solved, Error> {
+    let shown = tubes || drawn;
+    let mut run = solve_core(&prepared, if shown { InitialTubes::Full } else { InitialTubes::Outer })?;
+    let initial_tubes = std::mem::take(&mut run.initial_tubes);
+    // The rounds verify outer-only tubes; what is output gets its internal sets too.
+    let finals = match (run.final_tubes.take(), shown) {
+        (Some((aircraft, _outer)), true) => {
+            let tubes = compute_tubes(&prepared, &aircraft)?;
+            Some((aircraft, tubes))
+        }
+        _ => None,
+    };
+    if tubes {
+        send_full_shapes(&initial_tubes, send);
+        if let Some((_, final_tubes)) = &finals {
+            send_full_shapes(final_tubes, send);
+        }
+    }
+    let times = prepared.grid.times();
+    let draw = |aircraft: &[PreparedAircraft], tubes: &[ReachTube]| {
+        drawings_of(aircraft, tubes, &times, &options.draw)
+    };
+    let drawings = [
+        draw(&prepared.aircraft, &initial_tubes)?,
+        match &finals {
+            Some((aircraft, tubes)) => draw(aircraft, tubes)?,
+            None => Vec::new(),
+        },
+    ];
+    Ok(Solved { run, prepared, initial_tubes, finals, drawings })
+}
+
+/// Test hook: traps on a thread of the threaded build's pool, as an engine bug there would end,
+/// so tests can show that the call, and every one after it, ends with the error `internal`
+/// instead of waiting for ever. Not part of the API.
+#[cfg(target_feature = "atomics")]
+#[doc(hidden)]
+#[wasm_bindgen(js_name = "__trapOnPoolForTests")]
+pub fn trap_on_pool_for_tests() -> Result<(), JsValue> {
+    on_pool(
+        |_| {
+            trap_for_tests();
+            Ok(())
+        },
+        drop,
+    )
+    .map_err(into_error)
+}
+
+/// Test hook: traps on the calling thread while it takes the first of two arrays a pool job
+/// sends, as a failed allocation of a JS array would end the call, so tests can show that the
+/// job does not wait for ever for that caller to take the second (which, after two such calls,
+/// would leave no thread for the next call). Not part of the API.
+#[cfg(target_feature = "atomics")]
+#[doc(hidden)]
+#[wasm_bindgen(js_name = "__trapWhileTakingForTests")]
+pub fn trap_while_taking_for_tests() -> Result<(), JsValue> {
+    let job = |send: &dyn Fn(Vec<f64>)| {
+        send(vec![0.0]);
+        send(vec![1.0]);
+        Ok(())
+    };
+    on_pool(job, |_| trap_for_tests()).map_err(into_error)
 }
 
 /// Test hook: traps inside the module, so tests can show that the module stays usable after a
@@ -505,6 +647,15 @@ pub fn start_thread_pool(workers: usize) -> usize {
 #[wasm_bindgen(js_name = "__runPoolThread")]
 pub fn run_pool_thread() {
     crate::reach::parallel::run_wasm_pool_thread();
+}
+
+/// Records that the calling worker's pool thread stopped (it trapped): every call then ends
+/// with the error `internal` instead of waiting for work that thread had taken. Called by the
+/// package's pool workers, not by users.
+#[cfg(target_feature = "atomics")]
+#[wasm_bindgen(js_name = "__poolThreadStopped")]
+pub fn pool_thread_stopped() {
+    crate::reach::parallel::mark_pool_stopped();
 }
 
 /// The module's shared memory, for the pool's workers to instantiate the module on.

@@ -73,7 +73,9 @@ export interface EngineError extends Error {
     | "non_finite"
     | "out_of_range"
     | "limit_exceeded"
-    | "numerical";
+    | "numerical"
+    /** The threaded build's pool stopped (an engine bug): load the module again. */
+    | "internal";
   /** The offending field, e.g. `aircraft[1].controlSet.shape`; empty if none. */
   path: string;
 }

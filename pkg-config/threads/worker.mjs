@@ -1,6 +1,8 @@
 // One worker of the threaded build's pool (pool.mjs): instantiates the module on the shared
 // memory it is sent, says so, and runs a pool thread (which never returns). Serves Node worker
-// threads (`workerData`) and web workers (the first message) alike.
+// threads (`workerData`) and web workers (the first message) alike. Should the thread trap (an
+// engine bug), the module is told, so that calls end with the error `internal` instead of
+// waiting for the work the thread had taken; the trap is then rethrown, for the console.
 import * as glue from "./reachguard.js";
 
 async function channel() {
@@ -15,4 +17,9 @@ async function channel() {
 const { data, post } = await channel();
 glue.initSync({ module: data.module, memory: data.memory });
 post("ready");
-glue.__runPoolThread();
+try {
+  glue.__runPoolThread();
+} catch (error) {
+  glue.__poolThreadStopped();
+  throw error;
+}

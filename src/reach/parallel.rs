@@ -100,6 +100,168 @@ fn each_on_the_pool<I: Send, T: Send>(items: Vec<I>, f: impl Fn(I) -> T + Sync +
     }
 }
 
+/// A call could not run because a thread of the wasm pool stopped: it trapped (as an engine
+/// bug or a panic would end, the package being built with `panic = "abort"`), so work it had
+/// taken will never finish. The module has to be loaded again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PoolStopped;
+
+/// `job(send)`, run so that a pool thread that stops cannot leave the caller waiting for ever,
+/// with `take` of every value the job sends, on this thread, in order, as they come.
+///
+/// In the threaded wasm build with more than one thread the job is one job on the pool, while
+/// this thread takes its values and waits for it a few milliseconds at a time, each time
+/// looking whether the worker of a thread that trapped called `mark_pool_stopped`: then, and
+/// from then on, the answer is [`PoolStopped`]. (The pool's own waits, rayon's, would wait for
+/// ever: nothing finishes a job whose thread trapped.) A `send` returns once this thread is
+/// done with the previous value, so that the job makes the next value while this thread uses
+/// one, and no more than those two are alive. Elsewhere, and with one thread (when nothing
+/// goes to the pool), the job runs here and each `send` calls `take`.
+pub fn guarded_feed<T: Send + 'static, R: Send + 'static>(
+    job: impl FnOnce(&dyn Fn(T)) -> R + Send + 'static,
+    take: impl FnMut(T),
+) -> Result<R, PoolStopped> {
+    #[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+    {
+        if POOL_STOPPED.load(std::sync::atomic::Ordering::Acquire) {
+            return Err(PoolStopped);
+        }
+        if thread_limit() > 1 {
+            return feed_from_the_pool(job, take);
+        }
+    }
+    let take = std::cell::RefCell::new(take);
+    Ok(job(&|value| (take.borrow_mut())(value)))
+}
+
+/// Whether a pool thread stopped ([`mark_pool_stopped`]).
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+static POOL_STOPPED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The [`guarded_feed`] calls that went to the pool so far. Calls come one after the other
+/// from the one thread that calls the module: a job whose number is no longer the last one
+/// belongs to a call that is over. Its caller was thrown out of it (a trap, or a JS exception
+/// from inside a conversion, such as an allocation that failed), so the job must not wait
+/// for that caller any longer.
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+static POOL_CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// How long [`guarded_feed`] waits before it looks again whether a pool thread stopped.
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(10);
+
+/// Records that a pool thread stopped: its worker calls this after the thread trapped, and every
+/// [`guarded_feed`] call, the waiting one included, then ends with [`PoolStopped`].
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+pub fn mark_pool_stopped() {
+    POOL_STOPPED.store(true, std::sync::atomic::Ordering::Release);
+}
+
+/// Between a [`guarded_feed`] job on the pool and its caller.
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+struct Exchange<T, R> {
+    slots: std::sync::Mutex<Slots<T, R>>,
+    changed: std::sync::Condvar,
+    /// The call's number in [`POOL_CALLS`].
+    call: usize,
+}
+
+/// What an [`Exchange`] holds.
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+struct Slots<T, R> {
+    /// A value sent and not yet taken.
+    value: Option<T>,
+    /// Whether the caller is using the value it took last.
+    taking: bool,
+    /// The job's result, once it ended.
+    result: Option<R>,
+}
+
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+impl<T, R> Exchange<T, R> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Slots<T, R>> {
+        self.slots.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Waits for a change, or [`STOP_POLL`] at most.
+    fn wait<'a>(
+        &self,
+        slots: std::sync::MutexGuard<'a, Slots<T, R>>,
+    ) -> std::sync::MutexGuard<'a, Slots<T, R>> {
+        self.changed.wait_timeout(slots, STOP_POLL).unwrap_or_else(std::sync::PoisonError::into_inner).0
+    }
+
+    /// Whether the call is over without this job ([`POOL_CALLS`]).
+    fn abandoned(&self) -> bool {
+        POOL_CALLS.load(std::sync::atomic::Ordering::Acquire) != self.call
+    }
+
+    /// Puts `value` in its slot once the caller is done with the previous one (the job's side);
+    /// drops it if the call was abandoned.
+    fn send(&self, value: T) {
+        let mut slots = self.lock();
+        while slots.value.is_some() || slots.taking {
+            if self.abandoned() {
+                return;
+            }
+            slots = self.wait(slots);
+        }
+        slots.value = Some(value);
+        self.changed.notify_all();
+    }
+
+    fn end(&self, result: R) {
+        if !self.abandoned() {
+            self.lock().result = Some(result);
+            self.changed.notify_all();
+        }
+    }
+}
+
+/// [`guarded_feed`]'s job on the pool, its values taken and its end waited for here.
+#[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
+fn feed_from_the_pool<T: Send + 'static, R: Send + 'static>(
+    job: impl FnOnce(&dyn Fn(T)) -> R + Send + 'static,
+    mut take: impl FnMut(T),
+) -> Result<R, PoolStopped> {
+    use std::sync::{atomic::Ordering, Arc, Condvar, Mutex};
+    let call = POOL_CALLS.fetch_add(1, Ordering::AcqRel) + 1;
+    let slots = Slots { value: None, taking: false, result: None };
+    let exchange = Arc::new(Exchange { slots: Mutex::new(slots), changed: Condvar::new(), call });
+    let theirs = Arc::clone(&exchange);
+    // Sent to every pool thread, which wakes them all at once; the first to come runs it. With
+    // `rayon::spawn` the second thread woke only once the job first split its work: the
+    // threaded `reach` was 0.15-0.3 ms slower (medians of 1,000 alternating calls).
+    let job = Mutex::new(Some(job));
+    rayon::spawn_broadcast(move |_| {
+        let job = job.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
+        if let Some(job) = job {
+            let result = job(&|value| theirs.send(value));
+            theirs.end(result);
+        }
+    });
+    let mut slots = exchange.lock();
+    loop {
+        // A value before the result: the job may end before its last value was taken.
+        if let Some(value) = slots.value.take() {
+            slots.taking = true;
+            drop(slots);
+            take(value);
+            slots = exchange.lock();
+            slots.taking = false;
+            exchange.changed.notify_all();
+            continue;
+        }
+        if let Some(result) = slots.result.take() {
+            return Ok(result);
+        }
+        if POOL_STOPPED.load(Ordering::Acquire) {
+            return Err(PoolStopped);
+        }
+        slots = exchange.wait(slots);
+    }
+}
+
 /// Builds the wasm pool of `workers` threads, each run by a web worker that called
 /// [`run_wasm_pool_thread`] (the package's threaded entry points start the workers first), and
 /// makes it [`thread_limit`], as natively the pool's size. Only the first call builds a pool; a
@@ -132,7 +294,8 @@ static WAITING_THREADS: (std::sync::Mutex<Vec<rayon::ThreadBuilder>>, std::sync:
     (std::sync::Mutex::new(Vec::new()), std::sync::Condvar::new());
 
 /// Runs one of the pool's threads on the calling web worker: waits until [`start_wasm_pool`]
-/// has made one, then runs it for as long as the pool lives (never returns in practice).
+/// has made one, then runs it for as long as the pool lives (never returns in practice). Should
+/// the thread trap, the worker calls [`mark_pool_stopped`].
 #[cfg(all(target_arch = "wasm32", target_feature = "atomics"))]
 pub fn run_wasm_pool_thread() {
     let thread = {

@@ -339,15 +339,39 @@ test("reachguard/threads starts a pool and gives the plain build's results bit f
   }
 });
 
+// A trap on a pool thread (an engine bug) would leave work unfinished for ever: the call that
+// waited for it, and every call after it, must end with the structured error `internal`
+// instead. Two threads whatever the cores, so that the work goes to the pool.
+test("reachguard/threads: after a trap on a pool thread, calls end with an error, not a wait", () => {
+  const out = inConsumer(`
+    import { readFileSync } from "node:fs";
+    import { reach, solve, certify, validate, __trapOnPoolForTests } from "reachguard/threads";
+    const s = readFileSync("scenarios/quadrotor-pair.json", "utf8");
+    const before = solve(s).certified;
+    const codes = [__trapOnPoolForTests, () => solve(s), () => reach(s), () => certify(s)].map((call) => {
+      try { call(); return "returned"; } catch (e) { return e.code ?? e.constructor.name; }
+    });
+    console.log(JSON.stringify({ before, codes, valid: validate(s).valid }));`, { REACHGUARD_THREADS: "2" });
+  assert.deepEqual(out, { before: true, codes: ["internal", "internal", "internal", "internal"], valid: true });
+});
+
+// Also a trap while the caller takes an array from a pool job (as a failed JS allocation would
+// end it): the job must not wait for that caller for ever, or two such calls would leave the
+// two threads stuck and the next call waiting.
 test("reachguard/threads: after a trap inside the module, the pool still works", () => {
   const out = inConsumer(`
     import { readFileSync } from "node:fs";
-    import { reach, solve, __trapForTests } from "reachguard/threads";
+    import { reach, solve, __trapForTests, __trapWhileTakingForTests } from "reachguard/threads";
     const s = readFileSync("scenarios/quadrotor-pair.json", "utf8");
     const before = reach(s).aircraft[0].external;
-    let traps = 0;
-    for (let i = 0; i < 20; i++) { try { __trapForTests(); } catch (e) { traps += e instanceof WebAssembly.RuntimeError; } }
+    const trapsOf = (call, times) => {
+      let traps = 0;
+      for (let i = 0; i < times; i++) { try { call(); } catch (e) { traps += e instanceof WebAssembly.RuntimeError; } }
+      return traps;
+    };
+    const traps = [trapsOf(__trapForTests, 20), trapsOf(__trapWhileTakingForTests, 3)];
     const after = reach(s).aircraft[0].external;
-    console.log(JSON.stringify({ traps, same: after.every((v, i) => Object.is(v, before[i])), certified: solve(s).certified }));`);
-  assert.deepEqual(out, { traps: 20, same: true, certified: true });
+    console.log(JSON.stringify({ traps, same: after.every((v, i) => Object.is(v, before[i])), certified: solve(s).certified }));`,
+    { REACHGUARD_THREADS: "2" });
+  assert.deepEqual(out, { traps: [20, 3], same: true, certified: true });
 });
