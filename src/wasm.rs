@@ -62,9 +62,9 @@ fn on_pool<T: Send + 'static>(
 /// ms faster in the plain build, 1.7-8 ms in the threaded one (two builds called in turn in one
 /// Node process, 60-80 calls each, 2026-12-21), and 251 bytes less gzipped module. In the
 /// threaded build one pool thread unpacks the next array while the caller copies this one:
-/// unpacking on both pool threads at once was 0.5-1 ms slower (median of 300-400 alternating
-/// calls), three threads then competing for two cores. The cost is up to two arrays' worth
-/// (a tube's shapes) more wasm memory for the call.
+/// unpacking on both pool threads was about 0.6 ms slower (means of three runs of 300
+/// alternating calls), probably because three threads then compete for two cores. The cost is
+/// up to two arrays' worth (a tube's shapes) more wasm memory for the call.
 fn send_full_shapes(tubes: &[ReachTube], send: &dyn Fn(Vec<f64>)) {
     for tube in tubes {
         for kind in [ShapeKind::External, ShapeKind::Internal] {
