@@ -1,7 +1,9 @@
 //! Work split over threads: natively on a persistent pool (rayon's global one, a thread per
 //! core); in wasm built with threads (`target_feature = "atomics"`, the package's `threads`
 //! build) on the pool of web workers started by `start_wasm_pool`, and in the plain wasm build
-//! one item after the other on the calling thread.
+//! one item after the other on the calling thread. In the threaded build each call's
+//! computation is one job on the pool ([`guarded_feed`]), so that a pool thread that traps ends
+//! the call with an error instead of leaving it waiting.
 //!
 //! A pool, not threads started per call: starting and joining a thread cost 50-70 us here.
 //! (It did not remove the page faults of a `solve`'s tube storage, about 60 per quadrotor
