@@ -329,6 +329,21 @@ mod tests {
         }
     }
 
+    // Natively (as in the plain wasm build) the job runs on this thread; the threaded build's
+    // pool path is tested through the package (tests/js/package.test.mjs).
+    #[test]
+    fn a_guarded_job_hands_over_its_values_in_order_and_then_its_result() {
+        let mut taken = Vec::new();
+        let result = guarded_feed(
+            |send| {
+                (0..5).for_each(|i| send(i * i));
+                "done"
+            },
+            |value| taken.push(value),
+        );
+        assert_eq!((result, taken), (Ok("done"), vec![0, 1, 4, 9, 16]));
+    }
+
     #[test]
     fn join_returns_both_results_in_their_places() {
         let (a, b) = join(|| (0..1000u64).sum::<u64>(), || "second");
