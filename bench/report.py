@@ -393,6 +393,12 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   to print it), 380,240 -> 333,312 bytes gzipped at the same speed. `reach` with its typed
   arrays stays above 5 ms on either build: allocating and filling 20 MB of `Float64Array`s
   takes plain JS alone about that long (the floor row above).
+- The host's speed changes for seconds at a time, more than the probe shows: with the probe at
+  15 ms (2026-12-21), four Node processes each timed 15 runs of 10 plain-build `reach` calls
+  (`tubes: false`) in a row. After each first run (warm-up) the runs' medians ranged 6.0-9.9
+  ms, most near 6.2 ms or near 9.4 ms, with up to ten runs in a row near 9.4 ms; in six other
+  processes the medians of 25 `solve` calls ranged 39-57 ms. A median within about 1.2x of its
+  target (the plain `solve`) is met or missed by the host; the instruction counts above are not.
 - The page: the edit-to-redraw time is two web workers at once, one running `reach` with the
   drawings in the module (`tubes: false`, no shape crosses into JS), the other `certify` (outer
   tubes and the certificate); then transfer and drawing (about 10 ms). Timed after 5 untimed
