@@ -393,6 +393,13 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   to print it), 380,240 -> 333,312 bytes gzipped at the same speed. `reach` with its typed
   arrays stays above 5 ms on either build: allocating and filling 20 MB of `Float64Array`s
   takes plain JS alone about that long (the floor row above).
+- Where the threaded `reach` with its typed arrays spends its time (2026-12-21, medians of 300
+  alternating calls in one Node process, three runs with the builds in rotated order): 3.8 ms
+  computed without the shapes (`tubes: false`); about 4.7 ms computing every shape (the inner
+  ones formed as `M M'` at every sample) with the arrays' unpacking and copying taken out of
+  the build; about 6.6 ms with the unpacking to full matrices (20.3 MB) but not the copy into
+  JS; 9.4-11.2 ms as shipped. The copy into new `Float64Array`s is about 4 ms of it, and even
+  views into the module's memory instead (no copy) would leave the call above 5 ms.
 - The host's speed changes for seconds at a time, more than the probe shows: with the probe at
   15 ms (2026-12-21), four Node processes each timed 15 runs of 10 plain-build `reach` calls
   (`tubes: false`) in a row. After each first run (warm-up) the runs' medians ranged 6.0-9.9
