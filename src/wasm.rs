@@ -354,6 +354,8 @@ pub fn solve(
 struct Solved {
     run: crate::solve::SolveRun,
     prepared: PreparedScenario,
+    /// The sample times (`prepared.grid.times()`).
+    times: Vec<f64>,
     initial_tubes: Vec<ReachTube>,
     /// The aircraft with their synthesised control sets and their full tubes, if Part II solved
     /// and the tubes or drawings are asked for.
@@ -378,11 +380,11 @@ fn solve_js(scenario: JsValue, options: JsValue) -> Result<JsValue, Error> {
     if let Some(c) = &solved.run.report.final_certificate {
         certificate_arrays_to_js(&get(&js, "finalCertificate")?, &c.pairs)?;
     }
-    let times = solved.prepared.grid.times();
+    let times = &solved.times;
     if with_tubes {
         let mut shapes = shapes.into_iter();
         let mut of = |aircraft: &[PreparedAircraft], tubes: &[ReachTube]| {
-            let summaries = aircraft.iter().zip(tubes).map(|(a, t)| aircraft_summary(a, t, &times)).collect();
+            let summaries = aircraft.iter().zip(tubes).map(|(a, t)| aircraft_summary(a, t, times)).collect();
             tubes_to_js(summaries, tubes, &mut shapes)
         };
         let tubes = Object::new();
@@ -445,7 +447,7 @@ fn solved(
             None => Vec::new(),
         },
     ];
-    Ok(Solved { run, prepared, initial_tubes, finals, drawings })
+    Ok(Solved { run, prepared, times, initial_tubes, finals, drawings })
 }
 
 /// Test hook: traps on a thread of the threaded build's pool, as an engine bug there would end,
