@@ -35,7 +35,9 @@ fn into_error(e: Error) -> JsValue {
     error.into()
 }
 
-fn internal(message: impl std::fmt::Display) -> Error {
+/// A failure to build a call's JS result, with the code `numerical` (`ErrorCode::Internal` is
+/// for a stopped pool thread alone, [`on_pool`]).
+fn result_error(message: impl std::fmt::Display) -> Error {
     Error::new(ErrorCode::Numerical, format!("cannot build the result: {message}"))
 }
 
@@ -133,15 +135,17 @@ fn prepared_from(value: JsValue) -> Result<PreparedScenario, Error> {
 }
 
 fn to_js<T: Serialize>(value: &T) -> Result<JsValue, Error> {
-    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(internal)
+    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(result_error)
 }
 
 fn set(target: &JsValue, key: &str, value: &JsValue) -> Result<(), Error> {
-    Reflect::set(target, &key.into(), value).map(|_| ()).map_err(|_| internal(format!("cannot set {key}")))
+    Reflect::set(target, &key.into(), value)
+        .map(|_| ())
+        .map_err(|_| result_error(format!("cannot set {key}")))
 }
 
 fn get(target: &JsValue, key: &str) -> Result<JsValue, Error> {
-    Reflect::get(target, &key.into()).map_err(|_| internal(format!("cannot read {key}")))
+    Reflect::get(target, &key.into()).map_err(|_| result_error(format!("cannot read {key}")))
 }
 
 /// Aircraft reports as a JS array with their bulk numbers as `Float64Array`s: `centers` from
@@ -196,7 +200,7 @@ pub fn version() -> String {
 #[wasm_bindgen(unchecked_return_type = "object")]
 pub fn schema() -> Result<JsValue, JsValue> {
     js_sys::JSON::parse(include_str!("../schema/scenario.schema.json"))
-        .map_err(|_| into_error(internal("the schema is not JSON")))
+        .map_err(|_| into_error(result_error("the schema is not JSON")))
 }
 
 /// Validates a scenario (object or JSON string): `{ valid: true }`, or throws.
