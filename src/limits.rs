@@ -6,6 +6,12 @@
 pub const MAX_STATE_DIM: usize = 64;
 /// Largest number of inputs (controls or disturbances) of one aircraft.
 pub const MAX_INPUT_DIM: usize = 64;
+/// Largest number of control inputs of an aircraft whose control set `solve` designs (Part I
+/// and II; `reach` and `certify` take up to [`MAX_INPUT_DIM`]). A stage's `log det` cone is a
+/// `2m x 2m` PSD block, which the interior-point steps factor densely: about `m^6` work per
+/// iteration. Natively one trivial `solve` took 0.46 s at 16 inputs, 6.5 s at 24, 66 s at 32,
+/// and at 64 ran over 5 minutes in 3 GB (2026-12-24).
+pub const MAX_SYNTHESIS_INPUTS: usize = 16;
 /// Largest number of aircraft in one scenario.
 pub const MAX_AIRCRAFT: usize = 16;
 /// Largest number of directions per aircraft.

@@ -19,6 +19,7 @@
 use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
+use crate::limits;
 use crate::linalg::Vector;
 use crate::reach::parallel::{join, map_on_threads, thread_limit};
 use crate::reach::{
@@ -617,6 +618,7 @@ pub fn solve(prepared: &PreparedScenario) -> Result<SolveRun> {
 
 /// Runs the whole pipeline on a two-aircraft scenario.
 pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> Result<SolveRun> {
+    check_synthesis_limits(prepared)?;
     let separation = prepared.scenario.separation;
     let internal = (initial_tubes == InitialTubes::Full).then_some(InternalForm::Factors);
     let tubes = tubes_of(prepared, &prepared.aircraft, internal, Vec::new())?;
@@ -653,6 +655,28 @@ pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> R
     };
     let final_tubes = synthesis.finals.clone().zip(last_tubes);
     Ok(SolveRun { report, stages: synthesis.records, initial_tubes: tubes, final_tubes })
+}
+
+/// The limit on the programs' size ([`limits::MAX_SYNTHESIS_INPUTS`]), checked before the
+/// initial tubes: the stages would otherwise run for hours on a scenario `reach` takes in
+/// milliseconds.
+fn check_synthesis_limits(prepared: &PreparedScenario) -> Result<()> {
+    for (i, a) in prepared.aircraft.iter().enumerate() {
+        let inputs = a.control_set.dim();
+        if inputs > limits::MAX_SYNTHESIS_INPUTS {
+            return Err(Error::new(
+                ErrorCode::LimitExceeded,
+                format!(
+                    "solve designs control sets of at most {} inputs, this one has {inputs} \
+                     (reach and certify take up to {})",
+                    limits::MAX_SYNTHESIS_INPUTS,
+                    limits::MAX_INPUT_DIM
+                ),
+            )
+            .at(&format!("aircraft[{i}].controlSet.shape")));
+        }
+    }
+    Ok(())
 }
 
 /// What the planning hands back to [`solve_with`]'s report.

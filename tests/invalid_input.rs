@@ -868,6 +868,37 @@ fn absurd_sizes_are_limit_exceeded_quickly() {
     }
 }
 
+/// Two one-state aircraft with `inputs` controls each, far apart.
+fn many_input_pair(inputs: usize) -> Scenario {
+    let aircraft = |name: &str, x: f64| {
+        json!({
+            "name": name,
+            "model": { "kind": "linear", "a": { "diagonal": [0.0] }, "b": [vec![1.0; inputs]] },
+            "initialSet": { "center": [x], "shape": { "diagonal": [1e-4] } },
+            "controlSet": { "shape": { "diagonal": vec![1e-6; inputs] } }
+        })
+    };
+    let text = json!({
+        "horizon": 10.0, "samples": 250, "separation": 1.0, "directions": { "count": 1 },
+        "aircraft": [aircraft("A", 100.0), aircraft("B", 0.0)]
+    });
+    parse_scenario(&text.to_string()).unwrap()
+}
+
+#[test]
+fn solve_refuses_more_control_inputs_than_it_can_design_quickly() {
+    let over = many_input_pair(limits::MAX_SYNTHESIS_INPUTS + 1);
+    let prepared = prepare(&over).expect("reach takes up to MAX_INPUT_DIM inputs");
+    reachguard::report::reach_report(&prepared).expect("reach runs");
+    let start = Instant::now();
+    let e = reachguard::solve::solve(&prepared).expect_err("solve must refuse the inputs");
+    assert!(start.elapsed() < QUICK, "took {:?}", start.elapsed());
+    assert_error("solve inputs", &e, ErrorCode::LimitExceeded, "aircraft[0].controlSet.shape");
+    let at_limit = prepare(&many_input_pair(limits::MAX_SYNTHESIS_INPUTS)).unwrap();
+    let run = reachguard::solve::solve(&at_limit).expect("solve runs at the limit");
+    assert!(run.report.certified, "the far-apart pair is certified");
+}
+
 #[test]
 fn a_scenario_of_exactly_max_input_bytes_is_not_refused_for_its_size() {
     let text = mutated(|_| {});
