@@ -28,7 +28,7 @@ use crate::reach::{
 use crate::report::{set_report, SetReport};
 use crate::scenario::{PreparedAircraft, PreparedScenario, SynthesisMethod};
 use crate::synth::data::QuadratureCache;
-use crate::synth::encounter::{find_encounter, Encounter};
+use crate::synth::encounter::{check_two_aircraft, find_encounter, Encounter};
 use crate::synth::stage::MarginRow;
 use crate::synth::two_stage::{
     part_one, part_two, part_two_row, part_two_support, with_new_control_set, yielding_support, Constraint,
@@ -657,10 +657,11 @@ pub fn solve_with(prepared: &PreparedScenario, initial_tubes: InitialTubes) -> R
     Ok(SolveRun { report, stages: synthesis.records, initial_tubes: tubes, final_tubes })
 }
 
-/// The limit on the programs' size ([`limits::MAX_SYNTHESIS_INPUTS`]), checked before the
-/// initial tubes: the stages would otherwise run for hours on a scenario `reach` takes in
-/// milliseconds.
+/// What the synthesis needs of a scenario, checked before the initial tubes: two aircraft, and
+/// programs within [`limits::MAX_SYNTHESIS_INPUTS`] (they would otherwise run for hours on a
+/// scenario `reach` takes in milliseconds).
 fn check_synthesis_limits(prepared: &PreparedScenario) -> Result<()> {
+    check_two_aircraft(prepared)?;
     for (i, a) in prepared.aircraft.iter().enumerate() {
         let inputs = a.control_set.dim();
         if inputs > limits::MAX_SYNTHESIS_INPUTS {

@@ -868,21 +868,36 @@ fn absurd_sizes_are_limit_exceeded_quickly() {
     }
 }
 
-/// Two one-state aircraft with `inputs` controls each, far apart.
-fn many_input_pair(inputs: usize) -> Scenario {
-    let aircraft = |name: &str, x: f64| {
-        json!({
-            "name": name,
-            "model": { "kind": "linear", "a": { "diagonal": [0.0] }, "b": [vec![1.0; inputs]] },
-            "initialSet": { "center": [x], "shape": { "diagonal": [1e-4] } },
-            "controlSet": { "shape": { "diagonal": vec![1e-6; inputs] } }
+/// One-state aircraft at `positions` (far apart), with `inputs` controls each.
+fn one_state_aircraft(positions: &[f64], inputs: usize) -> Scenario {
+    let aircraft: Vec<Value> = (positions.iter().enumerate())
+        .map(|(i, &x)| {
+            json!({
+                "name": format!("U{i}"),
+                "model": { "kind": "linear", "a": { "diagonal": [0.0] }, "b": [vec![1.0; inputs]] },
+                "initialSet": { "center": [x], "shape": { "diagonal": [1e-4] } },
+                "controlSet": { "shape": { "diagonal": vec![1e-6; inputs] } }
+            })
         })
-    };
+        .collect();
     let text = json!({
         "horizon": 10.0, "samples": 250, "separation": 1.0, "directions": { "count": 1 },
-        "aircraft": [aircraft("A", 100.0), aircraft("B", 0.0)]
+        "aircraft": aircraft
     });
     parse_scenario(&text.to_string()).unwrap()
+}
+
+fn many_input_pair(inputs: usize) -> Scenario {
+    one_state_aircraft(&[100.0, 0.0], inputs)
+}
+
+#[test]
+fn solve_refuses_other_than_two_aircraft() {
+    for positions in [&[0.0][..], &[0.0, 100.0, 200.0]] {
+        let prepared = prepare(&one_state_aircraft(positions, 1)).unwrap();
+        let e = reachguard::solve::solve(&prepared).expect_err("solve needs two aircraft");
+        assert_error("aircraft count", &e, ErrorCode::OutOfRange, "aircraft");
+    }
 }
 
 #[test]

@@ -35,8 +35,9 @@ pub fn nominal_position(prepared: &PreparedScenario, tubes: &[ReachTube], i: usi
     model.position_of(&(&tubes[i].centers[k] + model.trim_at(prepared.grid.time(k))))
 }
 
-/// Finds the encounter of a two-aircraft scenario from its initial tubes.
-pub fn find_encounter(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Result<Encounter> {
+/// The error of a scenario the two-stage synthesis cannot plan for: it needs exactly two
+/// aircraft.
+pub fn check_two_aircraft(prepared: &PreparedScenario) -> Result<()> {
     if prepared.aircraft.len() != 2 {
         return Err(Error::new(
             ErrorCode::OutOfRange,
@@ -47,6 +48,12 @@ pub fn find_encounter(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Resul
         )
         .at("aircraft"));
     }
+    Ok(())
+}
+
+/// Finds the encounter of a two-aircraft scenario from its initial tubes.
+pub fn find_encounter(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Result<Encounter> {
+    check_two_aircraft(prepared)?;
     let options = &prepared.scenario.synthesis;
     let yielding = match &options.yielding {
         Some(name) => prepared.aircraft.iter().position(|a| &a.name == name).unwrap_or(1),
