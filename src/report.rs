@@ -15,6 +15,7 @@ use crate::reach::parallel::{map_on_threads, thread_limit};
 use crate::reach::tube::ShapeKind;
 use crate::reach::{PositionExternals, ReachTube};
 use crate::scenario::{PreparedAircraft, PreparedScenario};
+use crate::verify::rounding_allowance;
 
 /// Layout of the flat arrays of an [`AircraftReach`].
 pub const LAYOUT: &str = "centers: [sample][state]; goodCurves: [direction][sample][state]; \
@@ -126,13 +127,15 @@ pub struct ClosestApproach {
     /// Best separating direction found (unit, position space, pointing from first to second).
     pub direction: Vec<f64>,
     /// `min over second's outer set <l, x> - max over first's outer set <l, x> - separation`
-    /// along `direction`, from rigorous support bounds: `>= 0` proves the outer sets inflated by
-    /// the separation are apart at this time.
+    /// along `direction`, from rigorous support bounds, less the verifier's rounding allowance
+    /// ([`crate::verify::rounding_allowance`]): `>= 0` proves the outer sets inflated by the
+    /// separation are apart at this time.
     pub separation_margin: f64,
     /// Whether `separation_margin >= 0`.
     pub outer_sets_separated: bool,
     /// An upper bound on the true distance between the reach sets at this time: the distance of
-    /// two inner ellipsoids (inner sets contain only reachable states).
+    /// two inner ellipsoids (inner sets contain only reachable states), plus the rounding
+    /// allowance.
     pub inner_distance_upper_bound: f64,
     /// Whether `inner_distance_upper_bound < separation`: some pair of reachable states is
     /// provably closer than the separation, so no certificate can exist.
@@ -309,8 +312,9 @@ fn closest_approach(
     let cheap = |l: &Vector| PositionExternals::gap(&first_externals, &second_externals, l) - separation;
     let direction = hill_climb(&start, &cheap);
     let margin = |l: &Vector| -second.outer_support(&(-l)) - first.outer_support(l) - separation;
-    let separation_margin = margin(&direction).max(cheap(&direction));
-    let inner_distance_upper_bound = inner_distance(&first, &second, &start)?;
+    let allowance = rounding_allowance(first.position().as_slice(), second.position().as_slice(), separation);
+    let separation_margin = margin(&direction).max(cheap(&direction)) - allowance;
+    let inner_distance_upper_bound = inner_distance(&first, &second, &start)? + allowance;
     Ok(ClosestApproach {
         pair: [aircraft[0].name.clone(), aircraft[1].name.clone()],
         sample,

@@ -93,3 +93,46 @@ fn aircraft_in_different_position_spaces_get_an_error_not_a_certificate() {
     assert_eq!((e.code, e.path.as_str()), (reachguard::ErrorCode::DimensionMismatch, "aircraft"));
     assert!(e.message.contains("A and C"), "{}", e.message);
 }
+
+/// Two static 1-D aircraft, intervals `[a - 7, a + 7]` and `[b - 7, b + 7]`.
+fn static_pair(a: f64, b: f64, separation: f64) -> reachguard::scenario::PreparedScenario {
+    let aircraft = |name: &str, x: f64| {
+        serde_json::json!({
+            "name": name,
+            "model": { "kind": "linear", "a": [[0.0]], "b": [[1.0]] },
+            "initialSet": { "center": [x], "shape": [[49.0]] },
+            "controlSet": { "shape": [[0.0]] }
+        })
+    };
+    let text = serde_json::json!({
+        "horizon": 1.0, "samples": 4, "separation": separation, "directions": { "count": 1 },
+        "aircraft": [aircraft("A", a), aircraft("B", b)]
+    });
+    reachguard::scenario::prepare(&reachguard::scenario::parse_scenario(&text.to_string()).unwrap()).unwrap()
+}
+
+fn initial_certificate(prepared: &reachguard::scenario::PreparedScenario) -> reachguard::solve::Certificate {
+    let tubes = compute_tubes(prepared, &prepared.aircraft).unwrap();
+    certify(&prepared.aircraft, &tubes, prepared.scenario.separation, &[]).unwrap()
+}
+
+#[test]
+fn far_from_the_origin_rounding_does_not_certify_overlapping_sets() {
+    // An 18 m gap against 20 m of separation: margin -2 m near the origin. At 1e17 m, where
+    // doubles are 16 m apart, the half-widths of 7 m round away: without the rounding
+    // allowance every margin there came out +12 m, certified.
+    let near = initial_certificate(&static_pair(0.0, 32.0, 20.0));
+    assert!(!near.certified);
+    assert!((near.pairs[0].min_margin + 2.0).abs() < 1e-6, "{}", near.pairs[0].min_margin);
+    let far = initial_certificate(&static_pair(1e17, 1e17 + 32.0, 20.0));
+    assert!(!far.certified, "least margin {}", far.pairs[0].min_margin);
+    assert!(far.pairs.iter().all(|p| p.sample_margins.iter().all(|&m| m < 0.0)));
+    let prepared = static_pair(1e17, 1e17 + 32.0, 20.0);
+    let report = reachguard::report::reach_report(&prepared).unwrap();
+    assert!(!report.closest[0].outer_sets_separated, "{}", report.closest[0].separation_margin);
+    // Far from the origin but apart by much more than the allowance: still certified.
+    let apart = initial_certificate(&static_pair(1e6, 1e6 + 100.0, 20.0));
+    assert!(apart.certified, "least margin {}", apart.pairs[0].min_margin);
+    let allowance = reachguard::verify::rounding_allowance(&[1e6], &[1e6 + 100.0], 20.0);
+    assert!((apart.pairs[0].min_margin - (100.0 - 14.0 - 20.0 - allowance)).abs() < 1e-6);
+}

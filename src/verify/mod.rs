@@ -13,6 +13,10 @@
 //!
 //! `interval_margin_j = margin_j - growth_first_j(l) - growth_second_j(-l) >= 0`.
 //!
+//! Both margins are then lowered by a rounding allowance, [`rounding_allowance`]: the supports
+//! are sums of world coordinates, whose rounding grows with their magnitude (near `1e17` m
+//! doubles are 16 m apart, which would otherwise certify sets that overlap).
+//!
 //! A pair is certified only if every sample and every interval passes; a scenario only if every
 //! pair is. Any `l` proves separation, so finding one is a search (it can fail to find one where
 //! one exists, never the other way round).
@@ -245,6 +249,24 @@ pub struct Hint {
     pub direction: Vector,
 }
 
+/// The relative size of [`rounding_allowance`]. The centres are recursions of up to
+/// `samples * substeps` (320,000) steps in up to 64 states, whose rounding for dynamics that do
+/// not expand is about `steps * n * 2^-53` (2.3e-9) of the coordinates' magnitude at most; the
+/// supports and their difference add a few `2^-53` more.
+pub const ROUNDING_RELATIVE: f64 = 1e-8;
+
+/// What floating-point rounding may have taken from a margin (m) of two sets whose nominal world
+/// positions are `first` and `second` (position axes): [`ROUNDING_RELATIVE`] of the magnitude
+/// of the numbers the margin is a difference of, `|p_first|_1 + |p_second|_1 + separation`.
+/// For the paper's quadrotors, about 3e-8 m.
+pub fn rounding_allowance(first: &[f64], second: &[f64], separation: f64) -> f64 {
+    let mut magnitude = separation.abs();
+    for x in first.iter().chain(second) {
+        magnitude += x.abs();
+    }
+    ROUNDING_RELATIVE * magnitude
+}
+
 /// Samples are certified in blocks of this many, each on its own (a block's first sample has
 /// no previous direction to start from), so that the blocks can run on several threads with
 /// the same result on any number of them. Per-sample work is uneven (failing samples search),
@@ -335,7 +357,10 @@ fn certify_block(
         guesses.extend(hints.iter().filter(|h| h.sample == k).map(|h| h.direction.clone()));
         // Cheap bounds first; the rigorous per-step ones only where the cheap ones do not
         // already prove the sample and its interval.
-        let (l, mut margin) = best_direction(first, second, separation, k, &guesses, steps)?;
+        let allowance =
+            rounding_allowance(first.position(k).as_slice(), second.position(k).as_slice(), separation);
+        let (l, cheap_margin) = best_direction(first, second, separation, k, &guesses, steps)?;
+        let mut margin = cheap_margin - allowance;
         // One evaluation of each growth's terms serves the cheap and the precise form.
         let minus_l = -&l;
         let terms = [first.growth_terms(&l, k), second.growth_terms(&minus_l, k)];
@@ -344,7 +369,7 @@ fn certify_block(
         };
         let mut interval = margin - growth(false);
         if interval < 0.0 || margin < 0.0 {
-            margin = margin.max(rigorous_margin(first, second, separation, k, &l));
+            margin = margin.max(rigorous_margin(first, second, separation, k, &l) - allowance);
             interval = margin - growth(true);
         }
         if k + 1 < samples {
