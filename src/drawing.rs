@@ -14,6 +14,7 @@
 use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
+use crate::limits;
 use crate::reach::lanes::LANES;
 use crate::reach::projection::MAX_OUTLINE_POINTS;
 use crate::reach::tube::{InternalForm, ShapeKind};
@@ -67,7 +68,8 @@ impl TubeArrays<'_> {
             ShapeLayout::Lanes(_) => self.direction_count.div_ceil(LANES) * LANES,
             ShapeLayout::Full => self.direction_count,
         };
-        directions * samples * self.shape_len(kind)
+        // Saturating: sizes from JS could wrap wasm32's usize; a saturated length matches no array.
+        directions.saturating_mul(samples).saturating_mul(self.shape_len(kind))
     }
 
     /// Where number `position` of direction `dir`'s shape at sample `k` is stored, for shapes of
@@ -202,11 +204,36 @@ fn draw_with(
     check: ShapeCheck,
 ) -> Result<Vec<AircraftDrawing>> {
     check_options(options)?;
+    check_drawn_numbers(tubes, options)?;
     tubes
         .iter()
         .enumerate()
         .map(|(i, t)| draw_one(t, options, check).map_err(|e| e.at(&format!("[{i}]"))))
         .collect()
+}
+
+/// The outlines' size against [`limits::MAX_DRAWN_NUMBERS`], before drawing: `points` may be
+/// up to 100,000 and the samples 5,000 per aircraft, which drawn would take gigabytes.
+fn check_drawn_numbers(tubes: &[TubeArrays<'_>], options: &DrawingOptions) -> Result<()> {
+    let mut numbers = 0.0;
+    for t in tubes {
+        // Sizes are checked per tube later; a tube without whole states counts its centres.
+        let samples = t.centers.len() / t.state_dim.max(1);
+        let drawn = samples.div_ceil(options.stride) + 1;
+        numbers += (drawn * options.axes.len()) as f64 * options.points as f64;
+    }
+    if numbers > limits::MAX_DRAWN_NUMBERS {
+        return Err(Error::new(
+            ErrorCode::LimitExceeded,
+            format!(
+                "the outlines would hold {numbers:.2e} numbers (samples drawn * points * axes, summed over \
+                 aircraft), above the limit {:.0e}: fewer points or a larger stride",
+                limits::MAX_DRAWN_NUMBERS
+            ),
+        )
+        .at("points"));
+    }
+    Ok(())
 }
 
 fn check_options(options: &DrawingOptions) -> Result<()> {
@@ -232,10 +259,19 @@ fn check_options(options: &DrawingOptions) -> Result<()> {
 
 fn sample_count(t: &TubeArrays<'_>, check: ShapeCheck) -> Result<usize> {
     let n = t.state_dim;
-    if n == 0 || t.centers.len() % n != 0 {
-        return Err(
-            Error::new(ErrorCode::DimensionMismatch, "centers does not hold whole states").at("centers")
-        );
+    // Tubes from JS carry their own sizes: bounded first, so that the lengths below cannot wrap
+    // (wasm32's usize) and an empty tube is not taken for one of zero samples.
+    if n == 0 || n > limits::MAX_STATE_DIM {
+        let message = format!("stateDim must be in 1..={}", limits::MAX_STATE_DIM);
+        return Err(Error::new(ErrorCode::OutOfRange, message).at("stateDim"));
+    }
+    if t.direction_count > limits::MAX_DIRECTIONS {
+        let message = format!("directionCount must be at most {}", limits::MAX_DIRECTIONS);
+        return Err(Error::new(ErrorCode::OutOfRange, message).at("directionCount"));
+    }
+    if t.centers.is_empty() || t.centers.len() % n != 0 {
+        return Err(Error::new(ErrorCode::DimensionMismatch, "centers must hold one or more whole states")
+            .at("centers"));
     }
     let samples = t.centers.len() / n;
     for (name, kind, values) in
@@ -447,5 +483,21 @@ mod tests {
         let e = draw(&[tubes[0], with_nan], &DrawingOptions { axes: vec![0, 1], points: 10, stride: 1 })
             .unwrap_err();
         assert_eq!((e.code, e.path.as_str()), (ErrorCode::NonFinite, "[1]"));
+        // Sizes from outside: no sample at all (it trapped: `samples - 1` wrapped), and sizes
+        // whose products would wrap wasm32's usize.
+        let options = DrawingOptions { axes: vec![0, 1], points: 10, stride: 1 };
+        let empty = TubeArrays { centers: &[], external: &[], internal: &[], ..tubes[0] };
+        let e = draw(&[empty], &options).unwrap_err();
+        assert_eq!((e.code, e.path.as_str()), (ErrorCode::DimensionMismatch, "[0].centers"));
+        let wide = TubeArrays { state_dim: 65_536, ..empty };
+        assert_eq!(draw(&[wide], &options).unwrap_err().path, "[0].stateDim");
+        let many = TubeArrays { direction_count: 1 << 30, ..tubes[0] };
+        assert_eq!(draw(&[many], &options).unwrap_err().path, "[0].directionCount");
+        // 21 samples: 21 x 40,000 x 2 numbers are within the limit (counted as 22 samples drawn),
+        // three such tubes are not.
+        let big = DrawingOptions { axes: vec![0, 1], points: 40_000, stride: 1 };
+        assert_eq!(draw(&tubes[..1], &big).unwrap()[0].outer.len(), 21 * 40_000 * 2);
+        let e = draw(&[tubes[0]; 3], &big).unwrap_err();
+        assert_eq!((e.code, e.path.as_str()), (ErrorCode::LimitExceeded, "points"));
     }
 }

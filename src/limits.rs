@@ -36,6 +36,11 @@ pub const MAX_WORK: f64 = 2e10;
 /// while it hands the shapes to JS: one aircraft's shapes of one kind at a time, unpacked to
 /// full `n x n` matrices in wasm memory.
 pub const MAX_STORED_NUMBERS: f64 = 1e8;
+/// Most numbers a drawing's outlines may hold, `samples drawn * points * axes` summed over the
+/// aircraft (CLI `draw`, and `draw` in the package's options): 32 MB of `f64`. The quadrotor
+/// pair at 1,000 samples and 5,000 points (2e7 numbers) took 1.4 GB natively and wrote 388 MB
+/// of JSON; the page draws about 1e5.
+pub const MAX_DRAWN_NUMBERS: f64 = 4e6;
 /// Largest scenario text accepted (bytes).
 pub const MAX_INPUT_BYTES: usize = 4 << 20;
 /// Most values of `k` in one Pareto sweep (`synthesis.paretoK`).

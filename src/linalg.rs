@@ -24,6 +24,26 @@ pub fn max_abs(m: &Mat) -> f64 {
     m.iter().fold(0.0_f64, |acc, v| acc.max(v.abs()))
 }
 
+/// `v / |v|`, also where `|v|` would overflow or underflow (entries like 1e200 or 1e-200: the
+/// entries are then scaled by the largest first; otherwise the plain quotient, bit for bit);
+/// `None` for a zero or non-finite `v`.
+pub fn unit(v: &Vector) -> Option<Vector> {
+    if !v.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let norm = v.norm();
+    if norm.is_finite() && norm > 1e-150 {
+        return Some(v / norm);
+    }
+    let scale = v.amax();
+    if scale == 0.0 {
+        return None;
+    }
+    let scaled = v / scale;
+    let norm = scaled.norm();
+    Some(scaled / norm)
+}
+
 /// Fails with `non_finite` if any entry is NaN or infinite.
 pub fn check_finite(values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
@@ -227,6 +247,18 @@ fn rotate_columns(m: &mut Mat, i: usize, j: usize, c: f64, s: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unit_vectors_of_huge_and_tiny_entries_and_of_none() {
+        for scale in [1e200, 1e-200, 1.0] {
+            let u = unit(&Vector::from_column_slice(&[3.0 * scale, 4.0 * scale])).unwrap();
+            assert!((u[0] - 0.6).abs() < 1e-15 && (u[1] - 0.8).abs() < 1e-15, "{u}");
+        }
+        let plain = Vector::from_column_slice(&[0.3, -1.7, 2.2]);
+        assert_eq!(unit(&plain).unwrap(), &plain / plain.norm());
+        assert!(unit(&Vector::zeros(3)).is_none());
+        assert!(unit(&Vector::from_column_slice(&[1.0, f64::NAN])).is_none());
+    }
 
     #[test]
     fn stable_order_sorts_by_key_and_keeps_ties_in_index_order() {

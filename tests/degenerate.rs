@@ -154,3 +154,12 @@ fn fixedwing_sixty_second_horizon_stays_finite() {
         assert!(bound.is_finite() && bound >= rho.value - 1e-9 * (1.0 + rho.value.abs()));
     }
 }
+
+#[test]
+fn centres_that_overflow_are_an_error_even_when_the_shapes_stay_finite() {
+    // Point sets: the shapes stay zero while e^{600 s} carries the centre past f64::MAX.
+    let p = problem(&[1.0], &[1.0], point(&[1e100]), Mat::zeros(1, 1));
+    let grid = TimeGrid::new(600.0, 10, 1).unwrap();
+    let e = compute_tube(&p, &grid, &default_directions(1, 1)).unwrap_err();
+    assert_eq!(e.code, reachguard::ErrorCode::Numerical, "{e}");
+}

@@ -648,6 +648,25 @@ fn limit_cases() -> Vec<Case> {
             "directions.vectors",
         ),
         case(
+            "work above the limit, directions to carry back from the end",
+            mutated(|v| {
+                // n = 64: carrying 512 directions back over 5,000 samples took about 2 s before
+                // the work limit was checked first.
+                let mut b = vec![vec![0.0]; 64];
+                b[0][0] = 1.0;
+                v["aircraft"] = json!([{
+                    "name": "P",
+                    "model": { "kind": "linear", "a": { "diagonal": vec![-0.001; 64] }, "b": b },
+                    "initialSet": { "center": vec![0.0; 64], "shape": { "diagonal": vec![1e-4; 64] } },
+                    "controlSet": { "shape": { "diagonal": [1.0] } }
+                }]);
+                v["samples"] = json!(5000);
+                v["directions"] = json!({ "count": 512, "anchor": "end" });
+            }),
+            ErrorCode::LimitExceeded,
+            "samples",
+        ),
+        case(
             "17 aircraft",
             mutated(|v| {
                 let template = v["aircraft"][0].clone();
@@ -993,6 +1012,26 @@ fn cli_validate_reports_bad_scenarios_as_json_with_status_2() {
 }
 
 #[test]
+fn cli_reads_no_more_than_the_input_limit() {
+    // An endless file: before, the CLI read it whole (1 GB of input took 1.6 GB of memory).
+    let start = Instant::now();
+    let err = json_failure(&reachguard(&["validate", "/dev/zero"]));
+    assert_eq!(err["code"], "limit_exceeded", "{err}");
+    assert!(start.elapsed() < QUICK * 5, "took {:?}", start.elapsed());
+    // A scenario of exactly the limit is read whole and accepted.
+    let text = mutated(|_| {});
+    let padded = text.replacen(
+        "\"description\":\"",
+        &format!("\"description\":\"{}", "\u{e9}".repeat((limits::MAX_INPUT_BYTES - text.len()) / 2)),
+        1,
+    );
+    assert!(padded.len() > limits::MAX_INPUT_BYTES - 2 && padded.len() <= limits::MAX_INPUT_BYTES);
+    let file = TempScenario::new("at-limit", &padded);
+    let out = reachguard(&["validate", file.0.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
 fn cli_validate_accepts_the_shipped_scenario() {
     let out = reachguard(&["validate", "scenarios/quadrotor-pair.json"]);
     assert_eq!(out.status.code(), Some(0), "stderr: {}", String::from_utf8_lossy(&out.stderr));
@@ -1048,4 +1087,33 @@ fn every_error_has_a_message_and_displays_as_code_path_message() {
         assert_eq!(json["code"], e.code.as_str(), "{label}");
         assert_eq!(json["path"], e.path.as_str(), "{label}");
     }
+}
+
+#[test]
+fn huge_and_tiny_directions_are_scaled_not_refused() {
+    // Their norms overflow or underflow: l* became 0 (a silent "part II failed") or NaN, and a
+    // direction passed `validate` but `reach` called it zero.
+    let e1 = |scale: f64| {
+        let mut v = vec![0.0; 10];
+        v[0] = scale;
+        v
+    };
+    for scale in [1e200, 1e-200] {
+        for anchor in ["start", "end"] {
+            let text =
+                mutated(|v| v["directions"] = json!({ "vectors": [e1(scale), e1(1.0)], "anchor": anchor }));
+            let prepared = prepare(&parse_scenario(&text).unwrap()).unwrap();
+            let directions = &prepared.aircraft[0].directions;
+            assert_eq!(directions[0], directions[1], "{scale} {anchor}");
+        }
+    }
+    let l_star_of = |l: Value| {
+        let text = mutated(|v| v["synthesis"]["lStar"] = l);
+        let run = reachguard::solve::solve(&prepare(&parse_scenario(&text).unwrap()).unwrap()).unwrap();
+        (run.report.encounter.l_star.clone(), run.report.certified)
+    };
+    let plain = l_star_of(json!([1.0, 1.0, 0.0]));
+    assert!(plain.1, "the shipped scenario with l* = (1, 1, 0) is certified");
+    assert_eq!(l_star_of(json!([1e200, 1e200, 0.0])), plain);
+    assert_eq!(l_star_of(json!([1e-200, 1e-200, 0.0])), plain);
 }

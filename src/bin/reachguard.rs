@@ -18,7 +18,7 @@ use reachguard::drawing::{draw_tubes, DrawingOptions};
 use reachguard::report::{reach_report, report_of, ReachReport};
 use reachguard::scenario::{parse_scenario, prepare, schema_json, PreparedScenario, Scenario};
 use reachguard::solve::{certify, compute_tubes, solve, solve_with, InitialTubes, SolveReport};
-use reachguard::{Error, ErrorCode};
+use reachguard::{limits, Error, ErrorCode};
 
 /// Freed memory stays with the process for the next computation (Cargo.toml says why).
 #[cfg(not(target_arch = "wasm32"))]
@@ -228,10 +228,34 @@ fn flag_value(args: &[String], flag: &str) -> Option<String> {
 }
 
 fn parse_file(file: &str) -> Result<Scenario, Error> {
-    let read =
-        if file == "-" { std::io::read_to_string(std::io::stdin()) } else { std::fs::read_to_string(file) };
-    let text = read.map_err(|e| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: {e}")))?;
-    parse_scenario(&text)
+    parse_scenario(&read_bounded(file)?)
+}
+
+/// The text of `file` (`-`: standard input), read up to one byte past the input limit: an
+/// endless pipe or `/dev/zero` is refused without filling the memory first.
+fn read_bounded(file: &str) -> Result<String, Error> {
+    use std::io::Read;
+    let cannot_read =
+        |e: std::io::Error| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: {e}"));
+    let source: Box<dyn Read> = if file == "-" {
+        Box::new(std::io::stdin())
+    } else {
+        Box::new(std::fs::File::open(file).map_err(cannot_read)?)
+    };
+    let mut bytes = Vec::new();
+    source.take(limits::MAX_INPUT_BYTES as u64 + 1).read_to_end(&mut bytes).map_err(cannot_read)?;
+    if bytes.len() > limits::MAX_INPUT_BYTES {
+        return Err(Error::new(
+            ErrorCode::LimitExceeded,
+            format!(
+                "{} holds more than {} bytes, the limit of a scenario",
+                if file == "-" { "standard input" } else { file },
+                limits::MAX_INPUT_BYTES
+            ),
+        ));
+    }
+    String::from_utf8(bytes)
+        .map_err(|_| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: it is not UTF-8 text")))
 }
 
 fn load(file: &str) -> Result<PreparedScenario, Error> {

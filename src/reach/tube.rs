@@ -22,7 +22,7 @@ use super::parallel::{map_on_threads, thread_limit};
 use super::{Propagator, ReachProblem, TimeGrid};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::{check_finite, Mat, Vector};
+use crate::linalg::{check_finite, unit, Mat, Vector};
 
 /// A computed tube in the problem's (deviation) coordinates.
 ///
@@ -261,7 +261,8 @@ fn compute_tube_parts(
     if tube.external.len() != external || tube.internal.len() != internal {
         return Err(Error::new(ErrorCode::Numerical, "internal error: the tube's storage was not filled"));
     }
-    if !all_finite {
+    // Point sets leave the shapes finite however far unstable dynamics carry the centres.
+    if !all_finite || !tube.centers.iter().all(|c| c.iter().all(|x| x.is_finite())) {
         return Err(Error::new(ErrorCode::Numerical, "the tube overflowed; shorten the horizon or the step"));
     }
     Ok(tube)
@@ -275,11 +276,7 @@ fn checked_direction(l: &Vector, n: usize) -> Result<Vector> {
         ));
     }
     check_finite(l.as_slice())?;
-    let norm = l.norm();
-    if norm == 0.0 {
-        return Err(Error::new(ErrorCode::OutOfRange, "a direction must be non-zero"));
-    }
-    Ok(l / norm)
+    unit(l).ok_or_else(|| Error::new(ErrorCode::OutOfRange, "a direction must be non-zero"))
 }
 
 fn centre_trajectory(problem: &ReachProblem, p: &Propagator, grid: &TimeGrid) -> Vec<Vector> {

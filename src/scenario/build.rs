@@ -9,7 +9,7 @@ use crate::dynamics::{numbered_names, LinearizedModel};
 use crate::ellipsoid::Ellipsoid;
 use crate::error::{Error, ErrorCode, Result};
 use crate::limits;
-use crate::linalg::{check_finite, Mat, Vector};
+use crate::linalg::{check_finite, unit, Mat, Vector};
 use crate::reach::directions::kept_directions;
 use crate::reach::{default_directions, ReachProblem, TimeGrid};
 
@@ -54,24 +54,28 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedScenario> {
     let grid = TimeGrid::new(scenario.horizon, scenario.samples, scenario.substeps)?;
     check_scalars(scenario)?;
     check_aircraft_count(scenario)?;
-    let aircraft = scenario
+    let mut aircraft = scenario
         .aircraft
         .iter()
         .enumerate()
         .map(|(i, a)| {
             let aircraft = prepare_aircraft(a).map_err(|e| e.at(&format!("[{i}]")).at("aircraft"))?;
             // Directions are one top-level field shared by all aircraft; errors name it there.
-            let given = build_directions(&scenario.directions, aircraft.model.state_dim())
+            let directions = build_directions(&scenario.directions, aircraft.model.state_dim())
                 .map_err(|e| e.at("directions"))?;
-            let directions = match scenario.directions.anchor {
-                DirectionAnchor::Start => given,
-                DirectionAnchor::End => directions_at_start(given, &aircraft.problem.a, &grid)
-                    .map_err(|e| e.at("directions.anchor"))?,
-            };
             Ok(PreparedAircraft { directions, ..aircraft })
         })
         .collect::<Result<Vec<_>>>()?;
+    // The limits first: carrying the directions back costs `samples n^2` each (16 aircraft at
+    // n = 64 and 512 directions took 34 s before being refused).
     check_work(&aircraft, &grid)?;
+    if matches!(scenario.directions.anchor, DirectionAnchor::End) {
+        for a in &mut aircraft {
+            let given = std::mem::take(&mut a.directions);
+            a.directions =
+                directions_at_start(given, &a.problem.a, &grid).map_err(|e| e.at("directions.anchor"))?;
+        }
+    }
     check_synthesis(scenario, &aircraft)?;
     Ok(PreparedScenario { scenario: scenario.clone(), grid, aircraft })
 }
@@ -500,12 +504,8 @@ fn checked_direction(v: &[f64], n: usize) -> Result<Vector> {
         ));
     }
     check_finite(v)?;
-    let l = Vector::from_column_slice(v);
-    let norm = l.norm();
-    if norm == 0.0 {
-        return Err(Error::new(ErrorCode::OutOfRange, "a direction must be non-zero"));
-    }
-    Ok(l / norm)
+    unit(&Vector::from_column_slice(v))
+        .ok_or_else(|| Error::new(ErrorCode::OutOfRange, "a direction must be non-zero"))
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::error::{Error, ErrorCode, Result};
-use crate::linalg::Vector;
+use crate::linalg::{unit, Vector};
 use crate::reach::ReachTube;
 use crate::scenario::PreparedScenario;
 
@@ -79,7 +79,9 @@ pub fn find_encounter(prepared: &PreparedScenario, tubes: &[ReachTube]) -> Resul
     };
     let at_tau = offset(sample);
     let l_star = match &options.l_star {
-        Some(l) => Vector::from_column_slice(l).normalize(),
+        Some(l) => unit(&Vector::from_column_slice(l)).ok_or_else(|| {
+            Error::new(ErrorCode::OutOfRange, "lStar must be non-zero").at("synthesis.lStar")
+        })?,
         None if at_tau.norm() > 0.0 => at_tau.normalize(),
         // Coinciding nominal positions leave no preferred side: take the first axis.
         None => Vector::from_fn(dims[0], |i, _| if i == 0 { 1.0 } else { 0.0 }),
