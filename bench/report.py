@@ -358,8 +358,8 @@ def cvxpy_section(cv, native) -> list[str]:
 NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 2026-12-16 and -17)
 
 - Reach (one thread, quadrotor): the lane kernels are nearly all of it, compiled at run time
-  for the widest vector instructions the CPU has (AVX2 here, AVX-512F on the last machine; the
-  same bits as SSE2 and wasm). The internal recursion's step (`Phi M`, `M' l`, the reflections)
+  for the widest vector instructions the CPU has (AVX2 when these profiles were taken,
+  AVX-512 on the machines since; the same bits as SSE2 and wasm). The internal recursion's step (`Phi M`, `M' l`, the reflections)
   about a third, storing each sample another third, the external step (`Phi X Phi'` on its
   pattern, the weights) 14% (2026-12-17; since 2026-12-18 the internal shapes are kept as their
   factors `M` and `M M'`, 18% of the one-thread instructions, is formed only where read). The shapes are stored lane-interleaved, as the
@@ -391,15 +391,18 @@ NOTES = """## Notes (where the time goes: `perf` profiles of the native code, 20
   one); with the cache `solve` went from 43-45 to 36 ms. The module is rebuilt with std's
   `optimize_for_size` and panics that trap at once (no message to format: wasm32 has nowhere
   to print it), 380,240 -> 333,312 bytes gzipped at the same speed. `reach` with its typed
-  arrays stays above 5 ms on either build: allocating and filling 20 MB of `Float64Array`s
-  takes plain JS alone about that long (the floor row above).
+  arrays stays above 5 ms on either build (the next note).
 - Where the threaded `reach` with its typed arrays spends its time (2026-12-21, medians of 300
   alternating calls in one Node process, three runs with the builds in rotated order): 3.8 ms
   computed without the shapes (`tubes: false`); about 4.7 ms computing every shape (the inner
   ones formed as `M M'` at every sample) with the arrays' unpacking and copying taken out of
   the build; about 6.6 ms with the unpacking to full matrices (20.3 MB) but not the copy into
   JS; 9.4-11.2 ms as shipped. The copy into new `Float64Array`s is about 4 ms of it, and even
-  views into the module's memory instead (no copy) would leave the call above 5 ms.
+  views into the module's memory instead (no copy) would leave the call above 5 ms. On the
+  Zen 5 machine (2026-12-24, the same method, probe 20 ms): 3.1 ms without the shapes, 3.9-4.3
+  ms computing every shape with the unpacking and copying taken out (6.9 in a slow run), 8.0-9.2
+  ms as shipped (11.6). The floor row reads about 2 ms on this machine (6.75 ms on the Zen 4
+  one), so computing the shapes and then only copying them would still take about 6 ms.
 - The host's speed changes for seconds at a time, more than the probe shows: with the probe at
   15 ms (2026-12-21), four Node processes each timed 15 runs of 10 plain-build `reach` calls
   (`tubes: false`) in a row. After each first run (warm-up) the runs' medians ranged 6.0-9.9
