@@ -554,6 +554,18 @@ fn out_of_range_cases() -> Vec<Case> {
             "aircraft[0].model.mass",
         ),
         case(
+            "quadrotor jxx subnormal",
+            mutated(|v| v["aircraft"][0]["model"]["jxx"] = json!(5e-324)),
+            ErrorCode::OutOfRange,
+            "aircraft[0].model.jxx",
+        ),
+        case(
+            "quadrotor mass 1e308",
+            mutated(|v| v["aircraft"][0]["model"]["mass"] = json!(1e308)),
+            ErrorCode::OutOfRange,
+            "aircraft[0].model.mass",
+        ),
+        case(
             "quadrotor negative inertia",
             mutated(|v| v["aircraft"][1]["model"]["jyy"] = json!(-1e-3)),
             ErrorCode::OutOfRange,

@@ -38,13 +38,18 @@ pub const STATE_NAMES: [&str; 10] = ["x", "y", "z", "vx", "vy", "vz", "phi", "th
 /// Names of the three inputs.
 pub const INPUT_NAMES: [&str; 3] = ["F", "u1", "u2"];
 
-/// The hover linearisation; fails with `out_of_range` for a non-positive mass or inertia.
+/// The range of the mass (kg) and the inertias (kg m^2): `B` holds their reciprocals, which
+/// must stay within the model entries' bound (1e9), and the trim thrust `m g`.
+pub const PARAMETER_RANGE: (f64, f64) = (1e-9, 1e6);
+
+/// The hover linearisation; fails with `out_of_range` for a mass or inertia outside
+/// [`PARAMETER_RANGE`] (a subnormal inertia made `B` infinite, reported at `B`).
 pub fn hover_model(params: &QuadrotorParams) -> Result<LinearizedModel> {
+    let (low, high) = PARAMETER_RANGE;
     for (name, value) in [("mass", params.mass), ("jxx", params.jxx), ("jyy", params.jyy)] {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(
-                Error::new(ErrorCode::OutOfRange, format!("{name} must be positive, got {value}")).at(name)
-            );
+        if !(value.is_finite() && (low..=high).contains(&value)) {
+            let message = format!("{name} must be in [{low:e}, {high:e}], got {value}");
+            return Err(Error::new(ErrorCode::OutOfRange, message).at(name));
         }
     }
     let mut a = Mat::zeros(10, 10);
