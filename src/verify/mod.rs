@@ -142,8 +142,13 @@ impl<'a> WorldTube<'a> {
 
     /// The nominal (centre) position at sample `k`, world coordinates.
     pub fn position(&self, k: usize) -> Vector {
+        Vector::from_column_slice(self.position_coordinates(k))
+    }
+
+    /// [`Self::position`] as the stored slice (no vector allocated).
+    fn position_coordinates(&self, k: usize) -> &[f64] {
         let axes = self.aircraft.model.position_axes.len();
-        Vector::from_column_slice(&self.positions[k * axes..(k + 1) * axes])
+        &self.positions[k * axes..(k + 1) * axes]
     }
 
     /// The interval bound's `growth_k` along position direction `l_pos` (0 at the last sample),
@@ -358,7 +363,7 @@ fn certify_block(
         // Cheap bounds first; the rigorous per-step ones only where the cheap ones do not
         // already prove the sample and its interval.
         let allowance =
-            rounding_allowance(first.position(k).as_slice(), second.position(k).as_slice(), separation);
+            rounding_allowance(first.position_coordinates(k), second.position_coordinates(k), separation);
         let (l, cheap_margin) = best_direction(first, second, separation, k, &guesses, steps)?;
         let mut margin = cheap_margin - allowance;
         // One evaluation of each growth's terms serves the cheap and the precise form.
