@@ -196,11 +196,12 @@ pub fn version() -> String {
 }
 
 /// The JSON Schema of a scenario, as an object. The checked-in copy (`schema/`, kept equal to
-/// the generated one by `tests/schema.rs`), so the schema generator stays out of the module.
+/// the generated one by `tests/schema.rs`, served minified), so the schema generator stays out
+/// of the module.
 #[wasm_bindgen(unchecked_return_type = "object")]
 pub fn schema() -> Result<JsValue, JsValue> {
-    js_sys::JSON::parse(include_str!("../schema/scenario.schema.json"))
-        .map_err(|_| into_error(result_error("the schema is not JSON")))
+    let text = std::str::from_utf8(&crate::scenario::SCHEMA_MINIFIED).unwrap_or_default();
+    js_sys::JSON::parse(text).map_err(|_| into_error(result_error("the schema is not JSON")))
 }
 
 /// Validates a scenario (object or JSON string): `{ valid: true }`, or throws.

@@ -21,7 +21,7 @@ pub use projection::{
     outer_outline_2d, outline_of_shapes, outline_rays, project_sample, ProjectedSample, Shape2,
 };
 pub use propagator::Propagator;
-pub use subspace_bound::{SubspaceBound, SubspacePowers};
+pub use subspace_bound::{AnchoredSums, SubspaceBound, SubspacePowers};
 pub use support::{ExactSupport, SupportEstimate};
 pub use tube::{
     compute_outer_tube, compute_outer_tube_reusing, compute_tube, compute_tubes, compute_tubes_reusing,

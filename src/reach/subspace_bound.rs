@@ -9,7 +9,7 @@
 //! `r = 3` of `n = 10` a step then costs six products instead of a pattern's quadratic form
 //! and a product with `Phi'`.
 
-use super::lanes::{clamped, sparse_dot, with_nonzero_products, Packing};
+use super::lanes::{clamped, Packing};
 use super::Propagator;
 use crate::linalg::Mat;
 
@@ -58,23 +58,102 @@ impl SubspaceBound {
 
     /// `half_width_upper_bound(initial_shape, V y, steps)` for `steps <= self.steps()`.
     pub fn half_width(&self, y: &[f64], steps: usize) -> f64 {
-        let np = self.packing.len();
-        let root = |x: &[f64], products: &[(usize, f64)]| clamped(sparse_dot(x, products)).sqrt();
-        with_nonzero_products(&self.packing, y, |products| {
-            let per_step = (self.channels * np).max(1);
-            let mut sum = 0.0;
-            for step in self.parts.chunks_exact(per_step).take(steps) {
-                // A plain loop (from -0.0, as `Iterator::sum` starts): the package's
-                // size-optimised build called the iterator form's closure per part.
-                let mut step_sum = -0.0;
-                for w in step.chunks_exact(np.max(1)) {
-                    step_sum += root(w, products);
-                }
-                sum += step_sum;
-            }
-            sum + root(&self.initial[steps * np..(steps + 1) * np], products)
-        })
+        let sums = self.anchored(y, &[steps]);
+        sums.sums[0] + sums.sums[1]
     }
+}
+
+/// The per-step sum of [`SubspaceBound::half_width`] along an anchor direction `y_a`, with the
+/// prefix sums that bound it along any other `y` at a few step counts (the marks), in `O(r^2)`:
+/// the verifier's directions move little from one sample to the next, and summing every step
+/// again at every sample made its cost grow with `samples^2 * substeps`.
+///
+/// With the weights `w_j = sqrt(y_a' P_j y_a)` of the terms `P_j` (the reduced `h W_i` of each
+/// step), `W = sum w_j` and `H = sum P_j / w_j`, Cauchy–Schwarz gives, for every `y`,
+/// `sum_j sqrt(y' P_j y) <= sqrt(W y' H y)` (equal at `y = y_a`), and the terms' supporting
+/// planes at `y_a` give `sum_j sqrt(y' P_j y) >= |y' H y_a|`. Terms that vanish along `y_a`
+/// are bounded together, `sqrt(N y' R y)` with `R` their sum and `N` their count.
+#[derive(Debug, Clone)]
+pub struct AnchoredSums {
+    anchor: Vec<f64>,
+    marks: Vec<usize>,
+    /// Per mark `[W, sqrt(y_a' V' Phi^s X0 Phi^s' V y_a), N, H (packed), R (packed)]`.
+    sums: Vec<f64>,
+}
+
+impl AnchoredSums {
+    fn at(&self, steps: usize) -> Option<&[f64]> {
+        let width = self.sums.len() / self.marks.len().max(1);
+        let m = self.marks.iter().position(|&mark| mark == steps)?;
+        Some(&self.sums[m * width..(m + 1) * width])
+    }
+}
+
+impl SubspaceBound {
+    /// The anchored sums along `y` at the step counts `marks` (strictly ascending, at most
+    /// [`Self::steps`]): one pass over the steps up to the last mark.
+    pub fn anchored(&self, y: &[f64], marks: &[usize]) -> AnchoredSums {
+        let np = self.packing.len();
+        let products = self.products(y, y);
+        let root = |m: &[f64]| clamped(dot(m, &products)).sqrt();
+        // `[W, initial root, N, H, R]`, as stored per mark.
+        let mut running = vec![0.0; 3 + 2 * np];
+        let mut sums = Vec::with_capacity(marks.len() * running.len());
+        let mut steps = self.parts.chunks_exact((self.channels * np).max(1));
+        let mut next = 0;
+        for j in 0..=marks.last().copied().unwrap_or(0) {
+            if marks.get(next) == Some(&j) {
+                next += 1;
+                running[1] = root(&self.initial[j * np..(j + 1) * np]);
+                sums.extend_from_slice(&running);
+            }
+            let Some(step) = steps.next() else { continue };
+            // Each step's roots summed from -0.0, the steps from 0.0: the order the sum has
+            // always had, so that the certificates keep their bits.
+            let mut step_sum = -0.0;
+            for p in step.chunks_exact(np.max(1)) {
+                let root = root(p);
+                step_sum += root;
+                let (into, weight) = if root > 0.0 { (3, root) } else { (3 + np, 1.0) };
+                if root == 0.0 && p.iter().any(|&v| v != 0.0) {
+                    running[2] += 1.0;
+                }
+                running[into..into + np].iter_mut().zip(p).for_each(|(s, p)| *s += p / weight);
+            }
+            running[0] += step_sum;
+        }
+        AnchoredSums { anchor: y.to_vec(), marks: marks.to_vec(), sums }
+    }
+
+    /// Bounds `(lower, upper)` of [`Self::half_width`]`(y, steps)` from `sums` at one of its
+    /// marks. The upper one is sound (its rounding covered outwards); the lower one is for
+    /// deciding that the exact value cannot help, not for certificates.
+    pub fn bracket(&self, sums: &AnchoredSums, y: &[f64], steps: usize) -> Option<(f64, f64)> {
+        let np = self.packing.len();
+        let at = sums.at(steps)?;
+        let (w, vanishing, h, r) = (at[0], at[2], &at[3..3 + np], &at[3 + np..]);
+        let products = self.products(y, y);
+        let quad = |m: &[f64]| clamped(dot(m, &products));
+        let initial = quad(&self.initial[steps * np..(steps + 1) * np]).sqrt();
+        let upper = (w * quad(h)).sqrt() + (vanishing * quad(r)).sqrt();
+        let lower = dot(h, &self.products(y, &sums.anchor)).abs();
+        // Each of the `steps` terms and its sum rounds by a few ulps of the total.
+        let slack = 4.0 * (steps + 4) as f64 * f64::EPSILON;
+        Some((lower * (1.0 - slack) + initial, upper * (1.0 + slack) + initial))
+    }
+
+    /// The packed products of `y` and `z` whose dot product with a packed `M` is `y' M z`
+    /// (with `z = y` the products of [`super::lanes::with_nonzero_products`], and zeros where those skip an
+    /// entry: the same sums).
+    fn products(&self, y: &[f64], z: &[f64]) -> Vec<f64> {
+        let product = |(i, j): (usize, usize)| if i == j { y[i] * z[i] } else { y[i] * z[j] + y[j] * z[i] };
+        self.packing.entries.iter().map(|&e| product(e)).collect()
+    }
+}
+
+/// `sum_e a_e b_e`, summed from -0.0 as [`super::lanes::sparse_dot`] sums.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
 
 /// The non-zero entries `(i, j, value)`, `i >= j`, of a symmetric matrix.
@@ -219,6 +298,27 @@ mod tests {
     /// `A'`, on both paper scenarios (the fixed-wing's has two steps per sample).
     #[test]
     fn the_reduced_bound_is_the_full_bound_for_directions_of_the_subspace() {
+        for (propagator, x0, basis, steps) in paper_subspaces(0) {
+            let bound = SubspaceBound::new(&propagator, &x0, &basis, steps);
+            assert_eq!(bound.steps(), steps);
+            for (t, s) in [(0, 0), (1, 1), (2, steps / 3), (3, steps)] {
+                let y: Vec<f64> = (0..basis.ncols()).map(|i| ((i + t) as f64 * 1.3).sin() + 0.2).collect();
+                let l = &basis * Vector::from_column_slice(&y);
+                let full = propagator.half_width_upper_bound(&x0, &l, s);
+                let reduced = bound.half_width(&y, s);
+                assert!(
+                    (reduced - full).abs() <= 1e-12 * full.abs().max(1e-300),
+                    "{s} steps: {reduced} vs {full}"
+                );
+            }
+        }
+    }
+
+    /// Aircraft `index`'s propagator, initial shape, position basis and its image under `A'`,
+    /// with the step count, in both paper scenarios at 40 samples (the fixed-wing's has two
+    /// steps per sample).
+    fn paper_subspaces(index: usize) -> Vec<(Propagator, Mat, Mat, usize)> {
+        let mut out = Vec::new();
         for text in [
             include_str!("../../scenarios/quadrotor-pair.json"),
             include_str!("../../scenarios/fixedwing-pair.json"),
@@ -226,29 +326,87 @@ mod tests {
             let mut s = parse_scenario(text).unwrap();
             s.samples = 40;
             let prepared = prepare(&s).unwrap();
-            let a = &prepared.aircraft[0];
+            let a = &prepared.aircraft[index];
             let steps = prepared.grid.total_steps();
-            let propagator = Propagator::new(&a.problem, prepared.grid.step()).unwrap();
             let n = a.problem.state_dim();
             let axes = &a.model.position_axes;
             let position = Mat::from_fn(n, axes.len(), |i, c| if i == axes[c] { 1.0 } else { 0.0 });
             let rates = a.problem.a.transpose() * &position;
-            let x0 = a.problem.initial.shape();
             for basis in [position, rates] {
-                let bound = SubspaceBound::new(&propagator, x0, &basis, steps);
-                assert_eq!(bound.steps(), steps);
-                for (t, s) in [(0, 0), (1, 1), (2, steps / 3), (3, steps)] {
+                let propagator = Propagator::new(&a.problem, prepared.grid.step()).unwrap();
+                out.push((propagator, a.problem.initial.shape().clone(), basis, steps));
+            }
+        }
+        out
+    }
+
+    /// `half_width` written out: each step's roots (of products formed as `with_nonzero_products`
+    /// forms them) summed from -0.0, the steps from 0.0, then the initial set's root.
+    fn summed_step_by_step(bound: &SubspaceBound, y: &[f64], steps: usize) -> f64 {
+        let np = bound.packing.len();
+        let quad = |m: &[f64]| {
+            let mut q = 0.0;
+            for (&(i, j), m) in bound.packing.entries.iter().zip(m) {
+                q += m * if i == j { y[i] * y[i] } else { 2.0 * y[i] * y[j] };
+            }
+            clamped(q).sqrt()
+        };
+        let mut sum = 0.0;
+        for step in bound.parts.chunks_exact(bound.channels * np).take(steps) {
+            let mut step_sum = -0.0;
+            for p in step.chunks_exact(np) {
+                step_sum += quad(p);
+            }
+            sum += step_sum;
+        }
+        sum + quad(&bound.initial[steps * np..(steps + 1) * np])
+    }
+
+    /// The anchored sums give `half_width` along their anchor bit for bit at every mark, and
+    /// bracket it along other directions, near and far; the upper bound along the anchor is
+    /// the exact one but for its rounding slack.
+    #[test]
+    fn anchored_sums_are_exact_along_the_anchor_and_bracket_the_bound_elsewhere() {
+        for (propagator, x0, basis, steps) in paper_subspaces(1) {
+            let bound = SubspaceBound::new(&propagator, &x0, &basis, steps);
+            let r = basis.ncols();
+            let anchor: Vec<f64> = (0..r).map(|i| (i as f64 * 0.7).cos()).collect();
+            let marks = [0, 1, steps / 2, steps - 1, steps];
+            let sums = bound.anchored(&anchor, &marks);
+            assert_eq!(bound.bracket(&sums, &anchor, 2), None, "2 is not a mark");
+            for &m in &marks {
+                let exact = bound.half_width(&anchor, m);
+                assert_eq!(exact.to_bits(), summed_step_by_step(&bound, &anchor, m).to_bits());
+                let (lower, upper) = bound.bracket(&sums, &anchor, m).unwrap();
+                assert!(lower <= exact && exact <= upper, "{m}: {lower} {exact} {upper}");
+                assert!(upper - lower <= 1e-9 * exact.max(1e-300), "{m}: {lower} {exact} {upper}");
+                for (t, scale) in [(1, 1e-3), (2, 0.1), (3, 1.0), (4, 10.0)] {
                     let y: Vec<f64> =
-                        (0..basis.ncols()).map(|i| ((i + t) as f64 * 1.3).sin() + 0.2).collect();
-                    let l = &basis * Vector::from_column_slice(&y);
-                    let full = propagator.half_width_upper_bound(x0, &l, s);
-                    let reduced = bound.half_width(&y, s);
-                    assert!(
-                        (reduced - full).abs() <= 1e-12 * full.abs().max(1e-300),
-                        "{s} steps: {reduced} vs {full}"
-                    );
+                        (0..r).map(|i| anchor[i] + scale * ((i * 7 + t) as f64 * 1.9).sin()).collect();
+                    let exact = bound.half_width(&y, m);
+                    let (lower, upper) = bound.bracket(&sums, &y, m).unwrap();
+                    assert!(lower <= exact && exact <= upper, "{m} {scale}: {lower} {exact} {upper}");
                 }
             }
         }
+    }
+
+    /// A term that vanishes along the anchor (the second step's, along `y_a = e_1`) is
+    /// bounded with the others of its kind, not dropped: along `e_2` the upper bound is that
+    /// term's root.
+    #[test]
+    fn terms_that_vanish_along_the_anchor_still_count_elsewhere() {
+        let bound = SubspaceBound {
+            packing: Packing::new(2),
+            channels: 1,
+            steps: 2,
+            parts: vec![1.0, 0.0, 0.0, 0.0, 0.0, 4.0],
+            initial: vec![0.0; 9],
+        };
+        let sums = bound.anchored(&[1.0, 0.0], &[2]);
+        assert_eq!(bound.half_width(&[1.0, 0.0], 2), 1.0);
+        let (lower, upper) = bound.bracket(&sums, &[0.0, 1.0], 2).unwrap();
+        assert_eq!(bound.half_width(&[0.0, 1.0], 2), 2.0);
+        assert!(lower <= 2.0 && (upper - 2.0).abs() < 1e-12, "{lower} {upper}");
     }
 }

@@ -10,7 +10,7 @@ mod json_path;
 mod parse;
 
 pub use build::{prepare, PreparedAircraft, PreparedScenario};
-pub use parse::{parse_json, parse_scenario, schema_json};
+pub use parse::{minified_json, parse_json, parse_scenario, schema_json, SCHEMA_MINIFIED};
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};

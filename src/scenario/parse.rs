@@ -94,9 +94,52 @@ pub fn schema_json() -> String {
     serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n"
 }
 
+/// The checked-in schema (`schema/`, kept equal to [`schema_json`]'s by `tests/schema.rs`)
+/// without the whitespace between its tokens, padded with spaces to its length: what the wasm
+/// module serves, 334 bytes smaller gzipped than the pretty-printed text.
+pub const SCHEMA_MINIFIED: [u8; SCHEMA_TEXT.len()] = minified_json(SCHEMA_TEXT);
+
+const SCHEMA_TEXT: &[u8] = include_bytes!("../../schema/scenario.schema.json");
+
+/// `text` (JSON) without the whitespace outside its strings, then spaces up to `N` (at least
+/// its length).
+pub const fn minified_json<const N: usize>(text: &[u8]) -> [u8; N] {
+    let mut out = [b' '; N];
+    let (mut i, mut o, mut in_string, mut escaped) = (0, 0, false, false);
+    while i < text.len() {
+        let c = text[i];
+        let keep = in_string || !matches!(c, b' ' | b'\n' | b'\r' | b'\t');
+        if in_string {
+            (in_string, escaped) = (escaped || c != b'"', !escaped && c == b'\\');
+        } else if c == b'"' {
+            in_string = true;
+        }
+        if keep {
+            out[o] = c;
+            o += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The minified schema is the same JSON value, in fewer bytes; escaped quotes and
+    /// backslashes inside strings keep their spaces.
+    #[test]
+    fn the_minified_schema_is_the_same_json() {
+        let minified = std::str::from_utf8(&SCHEMA_MINIFIED).unwrap();
+        let same: serde_json::Value = serde_json::from_str(minified).unwrap();
+        let original: serde_json::Value = serde_json::from_slice(SCHEMA_TEXT).unwrap();
+        assert_eq!(same, original);
+        assert!(minified.trim_end().len() < SCHEMA_TEXT.len() * 2 / 3);
+        let text = br#"{ "a \" b": [1, 2],  "c\\": " d " }"#;
+        let out: [u8; 40] = minified_json(text);
+        assert_eq!(std::str::from_utf8(&out).unwrap().trim_end(), r#"{"a \" b":[1,2],"c\\":" d "}"#);
+    }
 
     #[test]
     fn errors_name_the_field() {

@@ -17,6 +17,16 @@
 //! are sums of world coordinates, whose rounding grows with their magnitude (near `1e17` m
 //! doubles are 16 m apart, which would otherwise certify sets that overlap).
 //!
+//! The rigorous bound is a sum over every recursion step up to the sample. Summed afresh at
+//! each sample it cost `samples^2 * substeps` per pair; instead each block of samples keeps
+//! prefix sums along one anchor direction ([`AnchoredSums`]: the last direction where they were
+//! needed exactly), which bound the sum along nearby directions from above and below in
+//! constant time. The upper bounds certify where they suffice; where even the lower bounds
+//! fail the sample fails as the exact sums would; only in between are the sums taken again,
+//! along the new direction, which becomes the anchor (and bounds them there too, within
+//! `4 (steps + 4)` ulps). So the verdicts are the exact sums' but within that rounding slack,
+//! and a margin from the bounds is at most the exact one.
+//!
 //! A pair is certified only if every sample and every interval passes; a scenario only if every
 //! pair is. Any `l` proves separation, so finding one is a search (it can fail to find one where
 //! one exists, never the other way round).
@@ -32,7 +42,7 @@ use crate::error::{Error, ErrorCode, Result};
 use crate::linalg::{Mat, Vector};
 use crate::reach::directions::{search_unit_direction, GaussianSteps};
 use crate::reach::parallel::{map_on_threads, thread_limit};
-use crate::reach::{ReachTube, SubspaceBound, SubspacePowers};
+use crate::reach::{AnchoredSums, ReachTube, SubspaceBound, SubspacePowers};
 use crate::scenario::PreparedAircraft;
 use interval::{GrowthTerms, IntervalBound};
 
@@ -127,12 +137,21 @@ impl<'a> WorldTube<'a> {
         })
     }
 
+    /// The rigorous bound of position directions, or with `first_order` of their images under
+    /// `A'`.
+    fn rigorous_bound(&self, first_order: bool) -> &SubspaceBound {
+        let bounds = self.rigorous();
+        if first_order {
+            &bounds.first_order
+        } else {
+            &bounds.position
+        }
+    }
+
     /// The rigorous upper bound of `rho(l | R(t_k)) - <l, c_k>` for `l` the embedding of
     /// `l_pos`, or with `first_order` its image under `A'`.
     fn rigorous_half_width(&self, l_pos: &Vector, k: usize, first_order: bool) -> f64 {
-        let bounds = self.rigorous();
-        let bound = if first_order { &bounds.first_order } else { &bounds.position };
-        bound.half_width(l_pos.as_slice(), k * self.tube.grid.substeps)
+        self.rigorous_bound(first_order).half_width(l_pos.as_slice(), k * self.tube.grid.substeps)
     }
 
     /// The state-space vector of a position-space direction.
@@ -166,8 +185,7 @@ impl<'a> WorldTube<'a> {
     /// `growth_k(l_pos)` from its `terms`, the first order bounded by the rigorous per-step bound
     /// too if `precise`.
     fn growth_of(&self, terms: &Option<GrowthTerms>, l_pos: &Vector, k: usize, precise: bool) -> f64 {
-        let Some(terms) = terms else { return 0.0 };
-        terms.total(precise.then(|| self.rigorous_half_width(l_pos, k, true)))
+        growth_with(terms, precise.then(|| self.rigorous_half_width(l_pos, k, true)))
     }
 
     fn trim_support(&self, l: &Vector, k: usize) -> f64 {
@@ -179,10 +197,11 @@ impl<'a> WorldTube<'a> {
         self.tube.position_externals_in(k, &self.layout, self.position(k))
     }
 
-    /// The best upper bound of the world support: externals and the rigorous per-step bound.
-    fn outer_support(&self, l_pos: &Vector, k: usize) -> f64 {
+    /// The best upper bound of the world support from the externals and `half_width`, an upper
+    /// bound of the rigorous per-step bound's.
+    fn outer_support_with(&self, l_pos: &Vector, k: usize, half_width: f64) -> f64 {
         let l = self.embed(l_pos);
-        let rigorous = l.dot(&self.tube.centers[k]) + self.rigorous_half_width(l_pos, k, false);
+        let rigorous = l.dot(&self.tube.centers[k]) + half_width;
         self.tube.external_support(&l, k).min(rigorous) + self.trim_support(&l, k)
     }
 
@@ -338,6 +357,117 @@ struct BlockMargins {
     directions: Vec<f64>,
 }
 
+/// A sample whose margins the externals alone do not prove, along its direction `l`.
+struct Sample<'s, 'w> {
+    first: &'s WorldTube<'w>,
+    second: &'s WorldTube<'w>,
+    l: &'s Vector,
+    minus_l: &'s Vector,
+    k: usize,
+    /// The margin from the externals.
+    margin: f64,
+    separation: f64,
+    allowance: f64,
+    terms: &'s [Option<GrowthTerms>; 2],
+}
+
+impl Sample<'_, '_> {
+    /// The sample's margin and its interval's, from the rigorous bounds bracketed from the
+    /// block's anchors: from their upper bounds where those prove the sample, or where the
+    /// lower ones show that the exact sums could not either (so the verdict is the exact
+    /// sums'). Otherwise the anchors move to `l`, for the block's samples from here on, and
+    /// give the upper bounds along `l` itself: the exact sums but for their rounding slack.
+    #[inline(never)]
+    fn rigorous_margins(&self, anchors: &mut Option<BlockAnchors>, block_end: usize) -> (f64, f64) {
+        let (first, second, k) = (self.first, self.second, self.k);
+        for moved in [false, true] {
+            if let Some((lower, upper)) = anchors.as_ref().and_then(|a| a.bracket(first, second, self.l, k)) {
+                let upper = self.margins(upper);
+                if moved || self.proves(upper) || !self.proves(self.margins(lower)) {
+                    return upper;
+                }
+            }
+            *anchors = Some(BlockAnchors::new(first, second, self.l, k..block_end));
+        }
+        // The fresh anchors have `k` as their first mark, so the loop returned.
+        (f64::NEG_INFINITY, f64::NEG_INFINITY)
+    }
+
+    /// The margins with these upper bounds of the rigorous half-widths, in
+    /// [`BlockAnchors`]' order.
+    fn margins(&self, half_widths: [f64; 4]) -> (f64, f64) {
+        let [position_first, position_second, rate_first, rate_second] = half_widths;
+        let (first, second, k) = (self.first, self.second, self.k);
+        let m = self.margin.max(
+            -second.outer_support_with(self.minus_l, k, position_second)
+                - first.outer_support_with(self.l, k, position_first)
+                - self.separation
+                - self.allowance,
+        );
+        let growth =
+            growth_with(&self.terms[0], Some(rate_first)) + growth_with(&self.terms[1], Some(rate_second));
+        (m, m - growth)
+    }
+
+    fn proves(&self, (margin, interval): (f64, f64)) -> bool {
+        margin >= 0.0 && (self.k + 1 == self.first.tube.sample_count() || interval >= 0.0)
+    }
+}
+
+/// `growth_j` from its `terms` (0 without them, at the last sample), the first order bounded by
+/// the rigorous `half_width` too if given.
+fn growth_with(terms: &Option<GrowthTerms>, half_width: Option<f64>) -> f64 {
+    terms.as_ref().map_or(0.0, |terms| terms.total(half_width))
+}
+
+/// The [`AnchoredSums`] of a block's samples from `k` on, along the direction `l` of the last
+/// sample whose rigorous bounds were summed exactly, in the order of the four half-widths a
+/// sample's margins take: the position bound of the first aircraft along `l` and of the second
+/// along `-l`, then their first-order bounds. The bounds are even in their direction (the
+/// products `y_i y_j` of `-l` are those of `l`, bit for bit), so `l` serves for all four.
+struct BlockAnchors([AnchoredSums; 4]);
+
+impl BlockAnchors {
+    fn slots<'t>(first: &'t WorldTube<'_>, second: &'t WorldTube<'_>) -> [&'t SubspaceBound; 4] {
+        [
+            first.rigorous_bound(false),
+            second.rigorous_bound(false),
+            first.rigorous_bound(true),
+            second.rigorous_bound(true),
+        ]
+    }
+
+    fn new(
+        first: &WorldTube<'_>,
+        second: &WorldTube<'_>,
+        l: &Vector,
+        samples: std::ops::Range<usize>,
+    ) -> Self {
+        let substeps = first.tube.grid.substeps;
+        let marks: Vec<usize> = samples.map(|k| k * substeps).collect();
+        let [a, b, c, d] = Self::slots(first, second);
+        let anchor = |bound: &SubspaceBound| bound.anchored(l.as_slice(), &marks);
+        BlockAnchors([anchor(a), anchor(b), anchor(c), anchor(d)])
+    }
+
+    /// Lower and upper bounds of the four half-widths along `l` at sample `k`, if a mark.
+    fn bracket(
+        &self,
+        first: &WorldTube<'_>,
+        second: &WorldTube<'_>,
+        l: &Vector,
+        k: usize,
+    ) -> Option<([f64; 4], [f64; 4])> {
+        let steps = k * first.tube.grid.substeps;
+        let slots = Self::slots(first, second);
+        let (mut lower, mut upper) = ([0.0; 4], [0.0; 4]);
+        for s in 0..4 {
+            (lower[s], upper[s]) = slots[s].bracket(&self.0[s], l.as_slice(), steps)?;
+        }
+        Some((lower, upper))
+    }
+}
+
 /// What every block of a pair's certificate shares.
 #[derive(Clone, Copy)]
 struct Pair<'a> {
@@ -357,7 +487,8 @@ fn certify_block(
     let mut out =
         BlockMargins { sample_margins: Vec::new(), interval_margins: Vec::new(), directions: Vec::new() };
     let mut previous: Option<Vector> = None;
-    for k in block {
+    let mut anchors: Option<BlockAnchors> = None;
+    for k in block.clone() {
         let mut guesses: Vec<Vector> = previous.iter().cloned().collect();
         guesses.extend(hints.iter().filter(|h| h.sample == k).map(|h| h.direction.clone()));
         // Cheap bounds first; the rigorous per-step ones only where the cheap ones do not
@@ -369,13 +500,20 @@ fn certify_block(
         // One evaluation of each growth's terms serves the cheap and the precise form.
         let minus_l = -&l;
         let terms = [first.growth_terms(&l, k), second.growth_terms(&minus_l, k)];
-        let growth = |precise| {
-            first.growth_of(&terms[0], &l, k, precise) + second.growth_of(&terms[1], &minus_l, k, precise)
-        };
-        let mut interval = margin - growth(false);
+        let mut interval = margin - (growth_with(&terms[0], None) + growth_with(&terms[1], None));
         if interval < 0.0 || margin < 0.0 {
-            margin = margin.max(rigorous_margin(first, second, separation, k, &l) - allowance);
-            interval = margin - growth(true);
+            let case = Sample {
+                first,
+                second,
+                l: &l,
+                minus_l: &minus_l,
+                k,
+                margin,
+                separation,
+                allowance,
+                terms: &terms,
+            };
+            (margin, interval) = case.rigorous_margins(&mut anchors, block.end);
         }
         if k + 1 < samples {
             out.interval_margins.push(interval);
@@ -466,17 +604,6 @@ fn best_direction(
         (best, best_value) = search_unit_direction(best, best_value, &cheap, steps, 0.93);
     }
     Ok((best, best_value))
-}
-
-/// The margin along `l` from the best upper bounds (externals and the rigorous per-step bound).
-fn rigorous_margin(
-    first: &WorldTube<'_>,
-    second: &WorldTube<'_>,
-    separation: f64,
-    k: usize,
-    l: &Vector,
-) -> f64 {
-    -second.outer_support(&(-l), k) - first.outer_support(l, k) - separation
 }
 
 /// The normal of the separating hyperplane of the two externals that reach least far towards
@@ -572,5 +699,92 @@ mod tests {
         assert_eq!(bits(&parallel), bits(&in_turn));
         // Some samples pass and some fail at this separation, so both paths are exercised.
         assert!(parallel.failed_samples > 0 && parallel.failed_samples < tubes[0].sample_count());
+    }
+
+    /// The margins as they were before the anchors: along the certificate's direction at each
+    /// sample, the rigorous bounds summed from the first step wherever the externals do not
+    /// prove the sample and its interval.
+    fn exactly_summed_margins(
+        first: &WorldTube<'_>,
+        second: &WorldTube<'_>,
+        separation: f64,
+        c: &PairCertificate,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (samples, axes) = (first.tube.sample_count(), first.aircraft.model.position_axes.len());
+        let (mut sample_margins, mut interval_margins) = (Vec::new(), Vec::new());
+        for k in 0..samples {
+            let l = Vector::from_column_slice(&c.directions[k * axes..(k + 1) * axes]);
+            let minus_l = -&l;
+            let allowance =
+                rounding_allowance(first.position_coordinates(k), second.position_coordinates(k), separation);
+            let cheap =
+                PositionExternals::gap(&first.position_externals(k), &second.position_externals(k), &l);
+            let mut margin = cheap - separation - allowance;
+            let terms = [first.growth_terms(&l, k), second.growth_terms(&minus_l, k)];
+            let growth = |precise| {
+                first.growth_of(&terms[0], &l, k, precise) + second.growth_of(&terms[1], &minus_l, k, precise)
+            };
+            let mut interval = margin - growth(false);
+            if interval < 0.0 || margin < 0.0 {
+                let outer = |w: &WorldTube<'_>, l: &Vector| {
+                    w.outer_support_with(l, k, w.rigorous_half_width(l, k, false))
+                };
+                margin = margin.max(-outer(second, &minus_l) - outer(first, &l) - separation - allowance);
+                interval = margin - growth(true);
+            }
+            sample_margins.push(margin);
+            if k + 1 < samples {
+                interval_margins.push(interval);
+            }
+        }
+        (sample_margins, interval_margins)
+    }
+
+    /// With the anchored sums every sample and interval gets the verdict that the exact sums
+    /// give along the same direction (none of these lies within the bounds' rounding slack of
+    /// zero), and a margin no larger; on a grid of four substeps per
+    /// sample, with small control sets, at separations where some samples pass and some fail.
+    #[test]
+    fn anchored_bounds_give_the_verdicts_of_the_exact_sums() {
+        let mut from_anchors = [0; 2];
+        let quadrotor = [0.3, 0.45, 0.49, 0.6].map(|d| (true, d));
+        let fixed_wing = [10.0, 30.0, 60.0, 100.0].map(|d| (false, d));
+        for (samples, (is_quadrotor, separation)) in [12, 30, 120]
+            .into_iter()
+            .flat_map(|n| quadrotor.into_iter().chain(fixed_wing).map(move |c| (n, c)))
+        {
+            let mut s = parse_scenario(if is_quadrotor {
+                include_str!("../../scenarios/quadrotor-pair.json")
+            } else {
+                include_str!("../../scenarios/fixedwing-pair.json")
+            })
+            .unwrap();
+            (s.samples, s.substeps) = (samples, 4);
+            for a in &mut s.aircraft {
+                a.control_set.shape = crate::scenario::MatrixSpec::Diagonal {
+                    diagonal: if is_quadrotor { vec![1e-4, 1e-12, 1e-12] } else { vec![4e-6, 4e-6] },
+                };
+            }
+            let prepared = prepare(&s).unwrap();
+            let tubes = crate::solve::compute_outer_tubes(&prepared, &prepared.aircraft).unwrap();
+            let worlds = crate::solve::world_tubes(&prepared.aircraft, &tubes);
+            let c = certify_pair_on(&worlds[0], &worlds[1], separation, &[], false).unwrap();
+            let (exact_samples, exact_intervals) =
+                exactly_summed_margins(&worlds[0], &worlds[1], separation, &c);
+            for (ours, exact) in
+                [(&c.sample_margins, &exact_samples), (&c.interval_margins, &exact_intervals)]
+            {
+                for (k, (ours, exact)) in ours.iter().zip(exact).enumerate() {
+                    assert_eq!(*ours >= 0.0, *exact >= 0.0, "{separation} m, sample {k}: {ours} vs {exact}");
+                    assert!(*ours <= *exact + 1e-12, "{separation} m, sample {k}: {ours} vs {exact}");
+                    if ours != exact {
+                        from_anchors[usize::from(*ours >= 0.0)] += 1;
+                    }
+                }
+            }
+        }
+        // Both ways of settling a sample from the anchors were taken: failing where the exact
+        // sums would fail too, and passing.
+        assert!(from_anchors[0] > 0 && from_anchors[1] > 0, "{from_anchors:?}");
     }
 }
