@@ -73,7 +73,8 @@ class EngineMissing(Exception):
 
 
 class EngineError(Exception):
-    """The engine refused the input (exit 2, JSON ``{code, message, path}`` on stderr) or failed."""
+    """The engine refused the input or failed (exit 2, 3 or 4 with a JSON ``{code, message,
+    path}`` on stderr), or printed no JSON."""
 
     def __init__(self, code: str, message: str, path: str = "") -> None:
         super().__init__(f"{code}: {message}")

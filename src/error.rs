@@ -30,6 +30,9 @@ pub enum ErrorCode {
     /// The engine cannot run the call at all: a thread of the threaded wasm build's pool
     /// stopped (an engine bug), so the module has to be loaded again. Never caused by input.
     Internal,
+    /// A file or stream could not be read or written (the command lines only: the engine
+    /// itself does no I/O).
+    Io,
 }
 
 impl ErrorCode {
@@ -46,6 +49,7 @@ impl ErrorCode {
             ErrorCode::LimitExceeded => "limit_exceeded",
             ErrorCode::Numerical => "numerical",
             ErrorCode::Internal => "internal",
+            ErrorCode::Io => "io",
         }
     }
 }

@@ -75,7 +75,9 @@ export interface EngineError extends Error {
     | "limit_exceeded"
     | "numerical"
     /** The threaded build's pool stopped (an engine bug): load the module again. */
-    | "internal";
+    | "internal"
+    /** A file could not be read or written (the command line only). */
+    | "io";
   /** The offending field, e.g. `aircraft[1].controlSet.shape`; empty if none. */
   path: string;
 }

@@ -990,8 +990,13 @@ fn reachguard(args: &[&str]) -> std::process::Output {
 
 /// Exit status 2 and stderr a JSON object `{code, message, path}`; returns it.
 fn json_failure(out: &std::process::Output) -> Value {
+    json_failure_with(out, 2)
+}
+
+/// [`json_failure`] with exit status `status`.
+fn json_failure_with(out: &std::process::Output, status: i32) -> Value {
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    assert_eq!(out.status.code(), Some(status), "stderr: {stderr}");
     let err: Value =
         serde_json::from_str(stderr.trim()).unwrap_or_else(|e| panic!("stderr is not JSON ({e}): {stderr}"));
     for key in ["code", "message", "path"] {
@@ -1056,9 +1061,38 @@ fn cli_reach_on_a_missing_file_is_a_json_error() {
     let missing =
         std::env::temp_dir().join(format!("reachguard-invalid-missing-{}.json", std::process::id()));
     let out = reachguard(&["reach", missing.to_str().unwrap()]);
-    let err = json_failure(&out);
-    assert_eq!(err["code"], "invalid_field", "{err}");
+    let err = json_failure_with(&out, 4);
+    assert_eq!(err["code"], "io", "{err}");
     assert!(err["message"].as_str().unwrap().contains("cannot read"), "{err}");
+}
+
+/// Each kind of failure has its own exit status: an output that cannot be written 4 (`io`), a
+/// valid scenario whose computation fails 3 (`numerical`: `e^{A h}` overflows, named at the
+/// model with either anchor of the directions).
+#[test]
+fn cli_exit_statuses_tell_input_computation_and_io_failures_apart() {
+    let unwritable = std::env::temp_dir().join("reachguard-no-such-directory").join("out.json");
+    let out =
+        reachguard(&["reach", "scenarios/fixedwing-pair.json", "--output", unwritable.to_str().unwrap()]);
+    let err = json_failure_with(&out, 4);
+    assert_eq!(err["code"], "io", "{err}");
+    assert!(err["message"].as_str().unwrap().contains("cannot write"), "{err}");
+    for anchor in ["end", "start"] {
+        let text = json!({
+            "horizon": 10.0, "samples": 50, "separation": 1.0,
+            "directions": { "count": 1, "anchor": anchor },
+            "aircraft": [{
+                "name": "U0",
+                "model": { "kind": "linear", "a": { "diagonal": [1e9] }, "b": [[1.0]] },
+                "initialSet": { "center": [0.0], "shape": { "diagonal": [1e-4] } },
+                "controlSet": { "shape": { "diagonal": [1e-6] } }
+            }]
+        });
+        let file = TempScenario::new(&format!("fast-{anchor}"), &text.to_string());
+        let err = json_failure_with(&reachguard(&["reach", file.0.to_str().unwrap()]), 3);
+        assert_eq!(err["code"], "numerical", "{anchor}: {err}");
+        assert_eq!(err["path"], "aircraft[0].model", "{anchor}: {err}");
+    }
 }
 
 #[test]

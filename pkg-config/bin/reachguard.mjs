@@ -1,7 +1,9 @@
 #!/usr/bin/env node
 // The package's command line: `reachguard reach|solve|validate FILE` and `reachguard schema`.
-// Prints JSON on stdout (typed arrays as plain arrays); invalid input exits with status 2 and
-// a JSON error {code, message, path} on stderr, like the native binary.
+// Prints JSON on stdout (typed arrays as plain arrays). Errors print a JSON error
+// {code, message, path} on stderr and exit, like the native binary, with 2 for invalid input,
+// 3 when the computation fails on a valid scenario (`numerical`, `internal`) and 4 when the
+// file cannot be read (`io`).
 import { readFileSync } from "node:fs";
 import { reach, schema, solve, validate } from "../node.mjs";
 
@@ -14,7 +16,7 @@ function toJson(value) {
 
 function fail(code, message, path = "") {
   process.stderr.write(toJson({ code, message, path }) + "\n");
-  process.exit(2);
+  process.exit({ numerical: 3, internal: 3, io: 4 }[code] ?? 2);
 }
 
 function readScenario(file) {
@@ -22,7 +24,7 @@ function readScenario(file) {
   try {
     return readFileSync(file, "utf8");
   } catch (e) {
-    fail("invalid_field", `cannot read ${file}: ${e.message}`);
+    fail("io", `cannot read ${file}: ${e.message}`);
   }
 }
 

@@ -412,7 +412,8 @@ def test_bad_scenario_file(binary, tmp_path, case):
     engine = subprocess.run(
         [str(binary), "validate", str(file)], capture_output=True, text=True, timeout=60
     )
-    assert engine.returncode == 2, engine
+    # 4: the file cannot be read (`io`); 2: it is not a valid scenario.
+    assert engine.returncode == (4 if case == "missing" else 2), engine
     error = json.loads(engine.stderr)
     assert error["code"]
     done = run_demo_cli(str(file), "--port", "0")

@@ -9,7 +9,10 @@
 //! reachguard validate FILE                            checks a scenario, prints {"valid": true}
 //! reachguard schema                                   the scenario JSON Schema
 //! ```
-//! FILE `-` reads the scenario from standard input. Invalid input exits with status 2 and a JSON error `{code, message, path}` on stderr.
+//! FILE `-` reads the scenario from standard input. Errors print a JSON error
+//! `{code, message, path}` on stderr and exit with [`exit_status`]: 2 for invalid input (the
+//! scenario or the arguments), 3 when the computation fails on a valid scenario (`numerical`,
+//! `internal`), 4 when a file cannot be read or written (`io`).
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -37,8 +40,17 @@ fn main() -> ExitCode {
         Err(e) => {
             let json = serde_json::to_string(&e).unwrap_or_else(|_| e.to_string());
             eprintln!("{json}");
-            ExitCode::from(2)
+            ExitCode::from(exit_status(e.code))
         }
+    }
+}
+
+/// The exit status of an error: what a calling script needs to tell apart.
+fn exit_status(code: ErrorCode) -> u8 {
+    match code {
+        ErrorCode::Numerical | ErrorCode::Internal => 3,
+        ErrorCode::Io => 4,
+        _ => 2,
     }
 }
 
@@ -235,8 +247,7 @@ fn parse_file(file: &str) -> Result<Scenario, Error> {
 /// endless pipe or `/dev/zero` is refused without filling the memory first.
 fn read_bounded(file: &str) -> Result<String, Error> {
     use std::io::Read;
-    let cannot_read =
-        |e: std::io::Error| Error::new(ErrorCode::InvalidField, format!("cannot read {file}: {e}"));
+    let cannot_read = |e: std::io::Error| Error::new(ErrorCode::Io, format!("cannot read {file}: {e}"));
     let source: Box<dyn Read> = if file == "-" {
         Box::new(std::io::stdin())
     } else {
@@ -292,7 +303,7 @@ fn summary(report: &ReachReport) -> String {
 }
 
 fn write_out(path: Option<&str>, text: &str) -> Result<(), Error> {
-    let io = |e: std::io::Error| Error::new(ErrorCode::InvalidField, format!("cannot write the output: {e}"));
+    let io = |e: std::io::Error| Error::new(ErrorCode::Io, format!("cannot write the output: {e}"));
     match path {
         Some(p) => std::fs::write(p, text).map_err(io),
         None => std::io::stdout().lock().write_all(text.as_bytes()).map_err(io),

@@ -69,11 +69,18 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedScenario> {
     // The limits first: carrying the directions back costs `samples n^2` each (16 aircraft at
     // n = 64 and 512 directions took 34 s before being refused).
     check_work(&aircraft, &grid)?;
-    if matches!(scenario.directions.anchor, DirectionAnchor::End) {
-        for a in &mut aircraft {
+    for (i, a) in aircraft.iter_mut().enumerate() {
+        // Dynamics too fast for the grid (`e^{A h}` overflows) are the model's fault, named
+        // there whichever step finds them; the default anchor finds them carrying the
+        // directions back, and is asked again only then.
+        let steppable =
+            |a: &Mat| expm(a, grid.sample_step()).map_err(|e| e.at(&format!("aircraft[{i}].model")));
+        if matches!(scenario.directions.anchor, DirectionAnchor::End) {
             let given = std::mem::take(&mut a.directions);
-            a.directions =
-                directions_at_start(given, &a.problem.a, &grid).map_err(|e| e.at("directions.anchor"))?;
+            a.directions = directions_at_start(given, &a.problem.a, &grid)
+                .map_err(|e| steppable(&a.problem.a).err().unwrap_or_else(|| e.at("directions.anchor")))?;
+        } else {
+            steppable(&a.problem.a)?;
         }
     }
     check_synthesis(scenario, &aircraft)?;

@@ -118,7 +118,7 @@ test("solve on both paper scenarios certifies and agrees with the native build",
   }
 });
 
-test("the CLI prints JSON and exits 2 with a JSON error on a bad file", () => {
+test("the CLI prints JSON, exits 2 with a JSON error on a bad file and 4 on a missing one", () => {
   const cli = join(project, "node_modules", ".bin", "reachguard");
   const ok = spawnSync(cli, ["validate", join(project, "scenarios", "fixedwing-pair.json")]);
   assert.equal(ok.status, 0, ok.stderr.toString());
@@ -133,8 +133,8 @@ test("the CLI prints JSON and exits 2 with a JSON error on a bad file", () => {
   assert.equal(err.code, "malformed_json");
   assert.equal(typeof err.message, "string");
   const missing = spawnSync(cli, ["reach", join(project, "no-such-file.json")]);
-  assert.equal(missing.status, 2);
-  assert.equal(JSON.parse(missing.stderr).code, "invalid_field");
+  assert.equal(missing.status, 4);
+  assert.equal(JSON.parse(missing.stderr).code, "io");
 });
 
 test("a TypeScript consumer compiles against the shipped types with tsc --strict", () => {
