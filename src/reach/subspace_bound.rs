@@ -23,6 +23,10 @@ pub struct SubspaceBound {
     parts: Vec<f64>,
     /// `V' Phi^j X0 Phi^j' V`, packed, `[j][np]` for `j <= steps`.
     initial: Vec<f64>,
+    /// An upper bound of each part's negative part, `max(0, -lambda_min)`, `[j][i]`: reduced
+    /// in floating point, a part can be slightly indefinite, and the anchored sums' bounds hold
+    /// for forms that are not negative ([`negative_part`]).
+    negative: Vec<f64>,
 }
 
 impl SubspaceBound {
@@ -48,7 +52,15 @@ impl SubspaceBound {
                 reduce_into(&mut parts, &mut wu, u, w, &packing, n);
             }
         }
-        SubspaceBound { packing, channels: parts_of_steps.len(), steps, parts, initial: initial.clone() }
+        let negative = parts.chunks_exact(packing.len().max(1)).map(|p| negative_part(p, &packing)).collect();
+        SubspaceBound {
+            packing,
+            channels: parts_of_steps.len(),
+            steps,
+            parts,
+            initial: initial.clone(),
+            negative,
+        }
     }
 
     /// Steps covered: [`Self::half_width`] takes at most this many.
@@ -72,12 +84,16 @@ impl SubspaceBound {
 /// step), `W = sum w_j` and `H = sum P_j / w_j`, Cauchy–Schwarz gives, for every `y`,
 /// `sum_j sqrt(y' P_j y) <= sqrt(W y' H y)` (equal at `y = y_a`), and the terms' supporting
 /// planes at `y_a` give `sum_j sqrt(y' P_j y) >= |y' H y_a|`. Terms that vanish along `y_a`
-/// are bounded together, `sqrt(N y' R y)` with `R` their sum and `N` their count.
+/// are bounded together, `sqrt(N y' R y)` with `R` their sum and `N` their count. Both upper
+/// bounds also carry the terms' negative parts `nu_j` (`y' P_j y >= -nu_j |y|^2`; the sum
+/// takes each term's root of at least 0): `+ (sum nu_j / w_j) |y|^2` and `+ (sum nu_j) |y|^2`
+/// under the roots.
 #[derive(Debug, Clone)]
 pub struct AnchoredSums {
     anchor: Vec<f64>,
     marks: Vec<usize>,
-    /// Per mark `[W, sqrt(y_a' V' Phi^s X0 Phi^s' V y_a), N, H (packed), R (packed)]`.
+    /// Per mark `[W, sqrt(y_a' V' Phi^s X0 Phi^s' V y_a), N, sum nu_j / w_j, sum nu_j (vanishing
+    /// terms), H (packed), R (packed)]`.
     sums: Vec<f64>,
 }
 
@@ -96,8 +112,9 @@ impl SubspaceBound {
         let np = self.packing.len();
         let products = self.products(y, y);
         let root = |m: &[f64]| clamped(dot(m, &products)).sqrt();
-        // `[W, initial root, N, H, R]`, as stored per mark.
-        let mut running = vec![0.0; 3 + 2 * np];
+        // As stored per mark (see `AnchoredSums::sums`).
+        let mut running = vec![0.0; 5 + 2 * np];
+        let mut negative = self.negative.iter();
         let mut sums = Vec::with_capacity(marks.len() * running.len());
         let mut steps = self.parts.chunks_exact((self.channels * np).max(1));
         let mut next = 0;
@@ -114,10 +131,11 @@ impl SubspaceBound {
             for p in step.chunks_exact(np.max(1)) {
                 let root = root(p);
                 step_sum += root;
-                let (into, weight) = if root > 0.0 { (3, root) } else { (3 + np, 1.0) };
+                let (into, weight, nu) = if root > 0.0 { (5, root, 3) } else { (5 + np, 1.0, 4) };
                 if root == 0.0 && p.iter().any(|&v| v != 0.0) {
                     running[2] += 1.0;
                 }
+                running[nu] += negative.next().copied().unwrap_or(0.0) / weight;
                 running[into..into + np].iter_mut().zip(p).for_each(|(s, p)| *s += p / weight);
             }
             running[0] += step_sum;
@@ -131,14 +149,17 @@ impl SubspaceBound {
     pub fn bracket(&self, sums: &AnchoredSums, y: &[f64], steps: usize) -> Option<(f64, f64)> {
         let np = self.packing.len();
         let at = sums.at(steps)?;
-        let (w, vanishing, h, r) = (at[0], at[2], &at[3..3 + np], &at[3 + np..]);
+        let (w, vanishing, h, r) = (at[0], at[2], &at[5..5 + np], &at[5 + np..]);
         let products = self.products(y, y);
         let quad = |m: &[f64]| clamped(dot(m, &products));
         let initial = quad(&self.initial[steps * np..(steps + 1) * np]).sqrt();
-        let upper = (w * quad(h)).sqrt() + (vanishing * quad(r)).sqrt();
+        let length = dot(y, y);
+        let upper = (w * clamped(dot(h, &products) + at[3] * length)).sqrt()
+            + (vanishing * clamped(dot(r, &products) + at[4] * length)).sqrt();
         let lower = dot(h, &self.products(y, &sums.anchor)).abs();
-        // Each of the `steps` terms and its sum rounds by a few ulps of the total.
-        let slack = 4.0 * (steps + 4) as f64 * f64::EPSILON;
+        // Each of the `steps * channels` terms and each sum of them rounds by a few ulps of the
+        // total (the negative parts keep every term's share non-negative).
+        let slack = 4.0 * (steps * self.channels + 4) as f64 * f64::EPSILON;
         Some((lower * (1.0 - slack) + initial, upper * (1.0 + slack) + initial))
     }
 
@@ -149,6 +170,48 @@ impl SubspaceBound {
         let product = |(i, j): (usize, usize)| if i == j { y[i] * z[i] } else { y[i] * z[j] + y[j] * z[i] };
         self.packing.entries.iter().map(|&e| product(e)).collect()
     }
+}
+
+/// An upper bound of `max(0, -lambda_min(P))` for `P` packed, symmetric (`r <= 3`): with a
+/// margin for rounding of `16 r^2` ulps of its largest entry, 0 where an `L D L'` factorisation
+/// has positive pivots, else from its eigenvalues.
+fn negative_part(p: &[f64], packing: &Packing) -> f64 {
+    let r = packing.n;
+    let scale = p.iter().fold(0.0_f64, |a, &x| a.max(x.abs()));
+    let margin = 16.0 * (r * r) as f64 * f64::EPSILON * scale;
+    let least = if positive_pivots(p, packing) {
+        0.0
+    } else {
+        let m = Mat::from_fn(r, r, |i, j| p[packing.full_to_packed[j * r + i]]);
+        crate::linalg::sym_eigen(&m).map_or(-scale * r as f64, |e| e.eigenvalues.min())
+    };
+    (-least).max(0.0) + margin
+}
+
+/// Whether `P` (packed) has an `L D L'` factorisation with every pivot positive.
+fn positive_pivots(p: &[f64], packing: &Packing) -> bool {
+    let r = packing.n;
+    let at = |i: usize, j: usize| p[packing.full_to_packed[j * r + i]];
+    let (mut l, mut d) = (vec![0.0; r * r], vec![0.0; r]);
+    for j in 0..r {
+        let mut pivot = at(j, j);
+        for k in 0..j {
+            pivot -= l[j * r + k] * l[j * r + k] * d[k];
+        }
+        // NaN fails too.
+        if pivot.is_nan() || pivot <= 0.0 {
+            return false;
+        }
+        d[j] = pivot;
+        for i in j + 1..r {
+            let mut v = at(i, j);
+            for k in 0..j {
+                v -= l[i * r + k] * l[j * r + k] * d[k];
+            }
+            l[i * r + j] = v / pivot;
+        }
+    }
+    true
 }
 
 /// `sum_e a_e b_e`, summed from -0.0 as [`super::lanes::sparse_dot`] sums.
@@ -391,22 +454,49 @@ mod tests {
         }
     }
 
-    /// A term that vanishes along the anchor (the second step's, along `y_a = e_1`) is
-    /// bounded with the others of its kind, not dropped: along `e_2` the upper bound is that
-    /// term's root.
+    /// A bound of two-by-two parts, one per step, their negative parts computed as
+    /// [`SubspaceBound::with_powers`] computes them.
+    fn two_by_two(parts: &[[f64; 3]]) -> SubspaceBound {
+        let packing = Packing::new(2);
+        let parts: Vec<f64> = parts.iter().flatten().copied().collect();
+        let negative = parts.chunks_exact(3).map(|p| negative_part(p, &packing)).collect();
+        let steps = parts.len() / 3;
+        SubspaceBound { packing, channels: 1, steps, parts, initial: vec![0.0; 3 * (steps + 1)], negative }
+    }
+
+    /// Terms that vanish along the anchor (the second and third steps', along `y_a = e_1`) are
+    /// bounded together, not dropped: along `e_2` the upper bound is the Cauchy–Schwarz bound
+    /// of their roots, `sqrt(2 (4 + 9)) >= 2 + 3`, but for the parts' rounding margins.
     #[test]
     fn terms_that_vanish_along_the_anchor_still_count_elsewhere() {
-        let bound = SubspaceBound {
-            packing: Packing::new(2),
-            channels: 1,
-            steps: 2,
-            parts: vec![1.0, 0.0, 0.0, 0.0, 0.0, 4.0],
-            initial: vec![0.0; 9],
-        };
-        let sums = bound.anchored(&[1.0, 0.0], &[2]);
-        assert_eq!(bound.half_width(&[1.0, 0.0], 2), 1.0);
-        let (lower, upper) = bound.bracket(&sums, &[0.0, 1.0], 2).unwrap();
-        assert_eq!(bound.half_width(&[0.0, 1.0], 2), 2.0);
-        assert!(lower <= 2.0 && (upper - 2.0).abs() < 1e-12, "{lower} {upper}");
+        let bound = two_by_two(&[[1.0, 0.0, 0.0], [0.0, 0.0, 4.0], [0.0, 0.0, 9.0]]);
+        let sums = bound.anchored(&[1.0, 0.0], &[3]);
+        assert_eq!(bound.half_width(&[1.0, 0.0], 3), 1.0);
+        let (lower, upper) = bound.bracket(&sums, &[0.0, 1.0], 3).unwrap();
+        assert_eq!(bound.half_width(&[0.0, 1.0], 3), 5.0);
+        // The first term's rounding margin (`16 r^2` ulps, inside a root) adds about 1e-7.
+        assert!(lower <= 5.0 && 5.0 <= upper && (upper - 26f64.sqrt()).abs() < 1e-6, "{lower} {upper}");
+    }
+
+    /// A part that rounding left slightly indefinite (`diag(a, -1e-16)`), with a weight `a`
+    /// along the anchor as small as 1e-36: its negative part divided by that weight would
+    /// otherwise cancel the other term's `y' I y` and put the upper bound at 0, below the sum
+    /// it bounds (1, the second term's root; the first's is clamped at 0).
+    #[test]
+    fn slightly_indefinite_parts_keep_the_upper_bound_above_the_sum() {
+        for a in [1e-20, 1e-30, 1e-36] {
+            let bound = two_by_two(&[[a, 0.0, -1e-16], [1.0, 0.0, 1.0]]);
+            let sums = bound.anchored(&[1.0, 0.0], &[2]);
+            let exact = bound.half_width(&[0.0, 1.0], 2);
+            assert_eq!(exact, 1.0);
+            let (lower, upper) = bound.bracket(&sums, &[0.0, 1.0], 2).unwrap();
+            assert!(lower <= exact && exact <= upper, "a = {a}: {lower} {exact} {upper}");
+        }
+        // The negative part of a definite part is its rounding margin alone; of an indefinite
+        // one at least its least eigenvalue's magnitude.
+        let packing = Packing::new(2);
+        assert!(negative_part(&[1.0, 0.5, 1.0], &packing) < 1e-13);
+        assert!(negative_part(&[1.0, 0.0, -1e-16], &packing) >= 1e-16);
+        assert!(negative_part(&[1.0, 2.0, 1.0], &packing) >= 1.0);
     }
 }

@@ -373,17 +373,23 @@ struct Sample<'s, 'w> {
 
 impl Sample<'_, '_> {
     /// The sample's margin and its interval's, from the rigorous bounds bracketed from the
-    /// block's anchors: from their upper bounds where those prove the sample, or where the
-    /// lower ones show that the exact sums could not either (so the verdict is the exact
-    /// sums'). Otherwise the anchors move to `l`, for the block's samples from here on, and
-    /// give the upper bounds along `l` itself: the exact sums but for their rounding slack.
+    /// block's anchors: from their upper bounds where, for the sample and for its interval
+    /// each, those prove it or the lower ones show that the exact sums could not either (so
+    /// each verdict is the exact sums'). Otherwise the anchors move to `l`, for the block's
+    /// samples from here on, and give the upper bounds along `l` itself: the exact sums but
+    /// for their rounding slack.
     #[inline(never)]
     fn rigorous_margins(&self, anchors: &mut Option<BlockAnchors>, block_end: usize) -> (f64, f64) {
         let (first, second, k) = (self.first, self.second, self.k);
         for moved in [false, true] {
             if let Some((lower, upper)) = anchors.as_ref().and_then(|a| a.bracket(first, second, self.l, k)) {
-                let upper = self.margins(upper);
-                if moved || self.proves(upper) || !self.proves(self.margins(lower)) {
+                let (upper, lower) = (self.margins(upper), self.margins(lower));
+                // The margin and the interval's margin each decided: proved by the upper
+                // bounds, or failing even with the lower ones (so failing with the exact sums).
+                let sample_decided = upper.0 >= 0.0 || lower.0 < 0.0;
+                let last = k + 1 == first.tube.sample_count();
+                let interval_decided = last || upper.1 >= 0.0 || lower.1 < 0.0;
+                if moved || (sample_decided && interval_decided) {
                     return upper;
                 }
             }
@@ -407,10 +413,6 @@ impl Sample<'_, '_> {
         let growth =
             growth_with(&self.terms[0], Some(rate_first)) + growth_with(&self.terms[1], Some(rate_second));
         (m, m - growth)
-    }
-
-    fn proves(&self, (margin, interval): (f64, f64)) -> bool {
-        margin >= 0.0 && (self.k + 1 == self.first.tube.sample_count() || interval >= 0.0)
     }
 }
 
@@ -777,14 +779,16 @@ mod tests {
                 for (k, (ours, exact)) in ours.iter().zip(exact).enumerate() {
                     assert_eq!(*ours >= 0.0, *exact >= 0.0, "{separation} m, sample {k}: {ours} vs {exact}");
                     assert!(*ours <= *exact + 1e-12, "{separation} m, sample {k}: {ours} vs {exact}");
-                    if ours != exact {
+                    // Further from the exact margin than the rounding margins of anchors just
+                    // moved to `l` take it: settled from an earlier sample's anchor.
+                    if exact - ours > 1e-6 {
                         from_anchors[usize::from(*ours >= 0.0)] += 1;
                     }
                 }
             }
         }
-        // Both ways of settling a sample from the anchors were taken: failing where the exact
-        // sums would fail too, and passing.
+        // Both ways of settling a sample from an earlier sample's anchors were taken: failing
+        // where the exact sums would fail too, and passing.
         assert!(from_anchors[0] > 0 && from_anchors[1] > 0, "{from_anchors:?}");
     }
 }
