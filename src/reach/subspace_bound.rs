@@ -149,6 +149,10 @@ impl SubspaceBound {
     pub fn bracket(&self, sums: &AnchoredSums, y: &[f64], steps: usize) -> Option<(f64, f64)> {
         let np = self.packing.len();
         let at = sums.at(steps)?;
+        if !at.iter().all(|x| x.is_finite()) {
+            // Parts that overflowed (powers of an unstable `Phi`): no bound but the trivial one.
+            return Some((0.0, f64::INFINITY));
+        }
         let (w, vanishing, h, r) = (at[0], at[2], &at[5..5 + np], &at[5 + np..]);
         let products = self.products(y, y);
         let quad = |m: &[f64]| clamped(dot(m, &products));
@@ -498,5 +502,14 @@ mod tests {
         assert!(negative_part(&[1.0, 0.5, 1.0], &packing) < 1e-13);
         assert!(negative_part(&[1.0, 0.0, -1e-16], &packing) >= 1e-16);
         assert!(negative_part(&[1.0, 2.0, 1.0], &packing) >= 1.0);
+    }
+
+    /// An overflowed part, vanishing along the anchor, gives no finite upper bound (its root
+    /// along the anchor is clamped to 0, so it would otherwise drop out of the sums).
+    #[test]
+    fn overflowed_parts_give_an_infinite_upper_bound() {
+        let bound = two_by_two(&[[1.0, 0.0, 0.0], [f64::INFINITY, 0.0, -f64::INFINITY]]);
+        let sums = bound.anchored(&[1.0, 1.0], &[2]);
+        assert_eq!(bound.bracket(&sums, &[0.0, 1.0], 2), Some((0.0, f64::INFINITY)));
     }
 }
