@@ -24,7 +24,8 @@
 //! constant time. The upper bounds certify where they suffice; where even the lower bounds
 //! fail the sample fails as the exact sums would; only in between are the sums taken again,
 //! along the new direction, which becomes the anchor (and bounds them there too, within
-//! `4 (steps + 4)` ulps). So the verdicts are the exact sums' but within that rounding slack,
+//! its rounding slack: `4 (steps channels + 4)` ulps and the terms' negative parts, see
+//! [`AnchoredSums`]). So the verdicts are the exact sums' but within that slack,
 //! and a margin from the bounds is at most the exact one.
 //!
 //! A pair is certified only if every sample and every interval passes; a scenario only if every
